@@ -1,0 +1,7 @@
+//! The control scheme (MODEL.md §5): model functions and, in later work, the state filter,
+//! I&I observer, command-filtered backstepping and the I&I / CEA estimators.
+//!
+//! The controller reads only measured signals ([`regressors::Measured`]); the plant's hidden
+//! states (eta, theta) never reach it except through an explicit truth channel for logging.
+
+pub mod regressors;

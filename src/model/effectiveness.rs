@@ -1,0 +1,79 @@
+//! Control effectiveness G2 (MODEL.md §3.2–3.3) and the weighted pseudo-inverse allocation of
+//! the control law (28) (§5.6).
+//!
+//! G2 maps the seven actuator positions to the stability-axis angular accelerations
+//! `[ps_dot, qs_dot, rs_dot]` with linearised nozzles. It is a property of the airframe, so it
+//! lives here; the controller (`control/`) and the trim (§6, which allocates pitch in the
+//! controller's own ratio) both use these functions — one implementation of each equation.
+
+use super::aero::{smoothstep, ControlDerivatives};
+use super::airframe::{Airframe, N_ACT};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+/// 3×7 effectiveness matrix.
+pub type G2Matrix = SMatrix<f64, 3, N_ACT>;
+/// Actuator vector.
+pub type ActVector = SVector<f64, N_ACT>;
+
+/// G2 of §3.2 (thrust columns 4–7, linearised nozzles, thrust `T` per engine) and §3.3
+/// (surface columns 1–3, alpha-dependent control derivatives) at dynamic pressure × area `qs`.
+pub fn g2(af: &Airframe, alpha: f64, qs: f64, thrust_n: f64, cd: &ControlDerivatives) -> G2Matrix {
+    let c = &af.inertia;
+    let (sa, ca) = alpha.sin_cos();
+    let (b, t) = (af.b, thrust_n);
+    let roll_l = c.c3 * ca + c.c4 * sa; // ps row, per unit L
+    let roll_n = c.c4 * ca + c.c9 * sa; // ps row, per unit N
+    let yaw_l = -c.c3 * sa + c.c4 * ca; // rs row, per unit L
+    let yaw_n = -c.c4 * sa + c.c9 * ca; // rs row, per unit N
+    let g11 = qs
+        * b
+        * ((c.c3 * cd.cl_da + c.c4 * cd.cn_da) * ca + (c.c4 * cd.cl_da + c.c9 * cd.cn_da) * sa);
+    let g13 = qs
+        * b
+        * ((c.c3 * cd.cl_dr + c.c4 * cd.cn_dr) * ca + (c.c4 * cd.cl_dr + c.c9 * cd.cn_dr) * sa);
+    let g22 = c.c7 * qs * af.cbar * cd.cm_de;
+    let g31 = -qs
+        * b
+        * ((c.c3 * cd.cl_da + c.c4 * cd.cn_da) * sa - (c.c4 * cd.cl_da + c.c9 * cd.cn_da) * ca);
+    let g33 = -qs
+        * b
+        * ((c.c3 * cd.cl_dr + c.c4 * cd.cn_dr) * sa - (c.c4 * cd.cl_dr + c.c9 * cd.cn_dr) * ca);
+    let g14 = -roll_n * t * af.x_t;
+    let g16 = roll_l * t * af.y_t / 2.0;
+    let g26 = -c.c7 * t * af.x_t;
+    let g34 = (c.c4 * sa - c.c9 * ca) * t * af.x_t;
+    let g36 = yaw_l * t * af.y_t / 2.0;
+    debug_assert!((g34 + yaw_n * t * af.x_t).abs() <= 1e-12 * g34.abs().max(1.0));
+    G2Matrix::from_row_slice(&[
+        g11, 0.0, g13, g14, g14, g16, -g16, //
+        0.0, g22, 0.0, 0.0, 0.0, g26, g26, //
+        g31, 0.0, g33, g34, g34, g36, -g36,
+    ])
+}
+
+/// Surface weight of the allocation `w_s(alpha) = 1 − SS(alpha; 50°, 55°)` (§5.6, choice A8):
+/// 1 below 50°, exactly 0 above 55° ("surfaces set to zero when alpha > 55°").
+#[inline]
+pub fn surface_weight(alpha: f64) -> f64 {
+    1.0 - smoothstep(alpha, 50f64.to_radians(), 55f64.to_radians())
+}
+
+/// Weighted pseudo-inverse allocation of (28): `u = Ws (G2 Ws)^+ v` with
+/// `Ws = diag(w_s, w_s, w_s, 1, 1, 1, 1)` and, since `G2 Ws` has full row rank,
+/// `(G2 Ws)^+ = (G2 Ws)^T [(G2 Ws)(G2 Ws)^T]^-1` — a 3×3 solve, no SVD. Returns `None` when the
+/// 3×3 system is singular (e.g. no thrust with surfaces blended out).
+pub fn allocate(g2: &G2Matrix, w_s: f64, v: &Vector3<f64>) -> Option<ActVector> {
+    let mut gw = *g2;
+    for j in 0..3 {
+        for i in 0..3 {
+            gw[(i, j)] *= w_s;
+        }
+    }
+    let gram: Matrix3<f64> = gw * gw.transpose();
+    let y = gram.cholesky()?.solve(v);
+    let mut u = gw.transpose() * y;
+    for j in 0..3 {
+        u[j] *= w_s;
+    }
+    Some(u)
+}

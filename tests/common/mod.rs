@@ -1,0 +1,46 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use flightbench::model::{Airframe, Plant, Uncertainty};
+
+/// Scenario (a) uncertainties (MODEL.md §8.1).
+pub fn uncertainty_a() -> Uncertainty {
+    Uncertainty {
+        d_cz: -0.20,
+        d_cm: 0.06,
+        ..Uncertainty::default()
+    }
+}
+
+/// Scenario (b) uncertainties (MODEL.md §8.2).
+pub fn uncertainty_b() -> Uncertainty {
+    Uncertainty {
+        d_cx: -0.01,
+        d_cy: 0.02,
+        d_cz: -0.10,
+        d_cl: 0.004,
+        d_cm: 0.03,
+        d_cn: -0.004,
+    }
+}
+
+pub fn plant_with(u: Uncertainty) -> Plant {
+    Plant::with_uncertainty(Airframe::builtin(), u)
+}
+
+/// Assert `|got − expected| <= tol`, printing both and the context.
+#[track_caller]
+pub fn assert_close(what: &str, got: f64, expected: f64, tol: f64) {
+    assert!(
+        (got - expected).abs() <= tol,
+        "{what}: got {got:.10e}, expected {expected:.10e} (tolerance {tol:e}, off by {:.3e})",
+        (got - expected).abs()
+    );
+}
+
+/// Relative closeness with an absolute floor.
+#[track_caller]
+pub fn assert_rel(what: &str, got: f64, expected: f64, rel: f64, floor: f64) {
+    let tol = (rel * expected.abs()).max(floor);
+    assert_close(what, got, expected, tol);
+}
