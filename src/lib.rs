@@ -15,5 +15,6 @@
 
 pub mod config;
 pub mod control;
+pub mod metrics;
 pub mod model;
 pub mod sim;

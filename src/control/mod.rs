@@ -5,3 +5,4 @@
 //! states (eta, theta) never reach it except through an explicit truth channel for logging.
 
 pub mod regressors;
+pub mod filters;

@@ -5,6 +5,7 @@
 
 pub mod divergence;
 pub mod open_loop;
+pub mod profile;
 pub mod rk4;
 pub mod run;
 pub mod system;

@@ -1,0 +1,1 @@
+//! Streaming metrics (MODEL.md §9).
