@@ -4,5 +4,5 @@
 //! The controller reads only measured signals ([`regressors::Measured`]); the plant's hidden
 //! states (eta, theta) never reach it except through an explicit truth channel for logging.
 
-pub mod regressors;
 pub mod filters;
+pub mod regressors;

@@ -199,7 +199,7 @@ impl Airframe {
         v.positive("mass.iz_kg_m2", m.iz_kg_m2)?;
         v.finite("mass.ixz_kg_m2", m.ixz_kg_m2)?;
         let inertia = InertiaParams::from_inertia(m.ix_kg_m2, m.iy_kg_m2, m.iz_kg_m2, m.ixz_kg_m2);
-        if !(inertia.gamma > 0.0) {
+        if inertia.gamma.is_nan() || inertia.gamma <= 0.0 {
             return Err(v.error(
                 "mass.ixz_kg_m2",
                 m.ixz_kg_m2,
