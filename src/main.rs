@@ -1,7 +1,26 @@
-fn main() {
-    std::process::exit(flightbench_cli());
-}
+//! The `flightbench` binary: a thin layer over the library. This is the one place that maps
+//! outcomes to exit codes: 0 ok, 1 failure, 2 usage.
 
-fn flightbench_cli() -> i32 {
-    0
+mod cli;
+
+use clap::Parser;
+
+fn main() {
+    let parsed = match cli::Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // --help and --version are successes; everything else is a usage error (exit 2).
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let code = match cli::run(parsed) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    };
+    std::process::exit(code);
 }

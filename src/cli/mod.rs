@@ -1,0 +1,57 @@
+//! Command-line interface: clap definitions and printing only. Every computation is a library
+//! call that tests reach directly.
+
+mod demo;
+mod trim;
+
+use clap::{Parser, Subcommand};
+
+/// flightbench — a test bench for I&I adaptive backstepping control of a thrust-vectoring
+/// fighter (surrogate airframe; see README).
+#[derive(Debug, Parser)]
+#[command(name = "flightbench", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Trim the aircraft in straight, level flight (MODEL.md §6) and print the result.
+    Trim(trim::TrimArgs),
+    /// Print a built-in configuration document.
+    Show {
+        #[command(subcommand)]
+        what: ShowWhat,
+    },
+    /// Trim, then fly the plant open loop with an elevator doublet and print the response.
+    Demo(demo::DemoArgs),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ShowWhat {
+    /// The built-in airframe TOML (copy it, edit it, pass it with --airframe).
+    Airframe,
+}
+
+/// Run the parsed command; `Ok(code)` is the process exit code.
+pub fn run(cli: Cli) -> anyhow::Result<i32> {
+    match cli.command {
+        Command::Trim(args) => trim::run(&args),
+        Command::Show { what: ShowWhat::Airframe } => {
+            print!("{}", flightbench::model::airframe::BUILTIN_AIRFRAME_TOML);
+            Ok(0)
+        }
+        Command::Demo(args) => demo::run(&args),
+    }
+}
+
+/// Load the airframe named on the command line, or the built-in one.
+pub fn load_airframe(
+    path: Option<&std::path::Path>,
+) -> Result<flightbench::model::Airframe, flightbench::config::ConfigError> {
+    match path {
+        Some(p) => flightbench::model::Airframe::from_file(p),
+        None => Ok(flightbench::model::Airframe::builtin()),
+    }
+}
