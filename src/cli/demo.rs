@@ -24,7 +24,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
         anyhow::bail!("--duration-s = {}: must lie in (0, 600]", args.duration_s);
     }
     if !args.doublet_deg.is_finite() || args.doublet_deg.abs() > 20.0 {
-        anyhow::bail!("--doublet-deg = {}: must lie in [-20, 20]", args.doublet_deg);
+        anyhow::bail!(
+            "--doublet-deg = {}: must lie in [-20, 20]",
+            args.doublet_deg
+        );
     }
     let plant = Plant::new(super::load_airframe(args.airframe.as_deref())?);
     let t = trim(&plant, &TrimRequest::default())?;
@@ -63,20 +66,27 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
         "t_s", "vt_m_s", "alpha_deg", "q_deg_s", "theta_deg", "h_m"
     );
     let start = Instant::now();
-    let out = simulate(&sys, &mut x, h, n, Some(&Envelope::default()), |k, time, x| {
-        if k % every == 0 {
-            let s = PlantState::from_slice(x);
-            println!(
-                "{:>6.2} {:>10.3} {:>10.4} {:>10.4} {:>10.4} {:>10.1}",
-                time,
-                s.vt,
-                s.alpha.to_degrees(),
-                s.q.to_degrees(),
-                s.euler()[1].to_degrees(),
-                s.h
-            );
-        }
-    });
+    let out = simulate(
+        &sys,
+        &mut x,
+        h,
+        n,
+        Some(&Envelope::default()),
+        |k, time, x| {
+            if k % every == 0 {
+                let s = PlantState::from_slice(x);
+                println!(
+                    "{:>6.2} {:>10.3} {:>10.4} {:>10.4} {:>10.4} {:>10.1}",
+                    time,
+                    s.vt,
+                    s.alpha.to_degrees(),
+                    s.q.to_degrees(),
+                    s.euler()[1].to_degrees(),
+                    s.h
+                );
+            }
+        },
+    );
     let wall = start.elapsed().as_secs_f64();
     println!(
         "{} RK4 steps of {} ms in {:.2} ms wall ({:.0}× real time, including printing)",

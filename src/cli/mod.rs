@@ -38,7 +38,9 @@ pub enum ShowWhat {
 pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         Command::Trim(args) => trim::run(&args),
-        Command::Show { what: ShowWhat::Airframe } => {
+        Command::Show {
+            what: ShowWhat::Airframe,
+        } => {
             print!("{}", flightbench::model::airframe::BUILTIN_AIRFRAME_TOML);
             Ok(0)
         }

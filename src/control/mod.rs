@@ -4,5 +4,8 @@
 //! The controller reads only measured signals ([`regressors::Measured`]); the plant's hidden
 //! states (eta, theta) never reach it except through an explicit truth channel for logging.
 
+pub mod config;
+pub mod controller;
 pub mod filters;
+pub mod layout;
 pub mod regressors;

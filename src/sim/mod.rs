@@ -3,6 +3,7 @@
 //!
 //! No I/O happens here; sinks observe samples through the loop's observer.
 
+pub mod closed_loop;
 pub mod divergence;
 pub mod open_loop;
 pub mod profile;

@@ -1,0 +1,427 @@
+//! The complete control scheme of MODEL.md §5 as one continuous-time system: state filter (7),
+//! regressor filter (14), I&I observer (9), (12), (15) or the CEA observer (54), reference models
+//! and command filters (§5.5), virtual control (26), control law (28) with the weighted
+//! pseudo-inverse, the limited command filter (29), auxiliary filters (23), (30), compensated
+//! errors (24), and the I&I estimators (34)–(41) or the CEA estimators (54).
+//!
+//! [`Controller::evaluate`] is a pure function of the controller state, the measurements and the
+//! raw commands: it returns the state derivative and every algebraic signal. It reads only what
+//! §5 lists as measured ([`Measurements`]); the plant's true eta and theta never reach it.
+
+use super::config::{ControllerConfig, Scheme};
+use super::filters::{LimitedCommandFilter, SecondOrderFilter};
+use super::layout::*;
+use super::regressors::{self, Measured, ModelFunctions};
+use crate::model::airframe::{Airframe, N_ACT};
+use crate::model::atmosphere;
+use crate::model::effectiveness::{self, ActVector};
+use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
+use nalgebra::{Matrix2x3, Matrix3, SVector, Vector2, Vector3};
+
+type V5 = SVector<f64, N_ETA>;
+
+/// What the controller measures (MODEL.md §5, §5.9).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Measurements {
+    pub signals: Measured,
+    /// alpha_dot, beta_dot, Vt_dot, h_dot from air data and accelerometers (§5.9).
+    pub alpha_dot: f64,
+    pub beta_dot: f64,
+    pub vt_dot: f64,
+    pub h_dot: f64,
+}
+
+/// Raw commands of the scenario (MODEL.md §8) [rad, rad/s].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Commands {
+    pub alpha_d: f64,
+    pub beta_d: f64,
+    pub ps_d: f64,
+}
+
+/// Every algebraic signal of the controller at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerSignals {
+    pub model: ModelFunctions,
+    /// State-filter errors z1 = sigma_hat − sigma, z2 = omega_hat − omega (§5.2).
+    pub z1: Vector2<f64>,
+    pub z2: Vector3<f64>,
+    /// The observer's estimate (9),(12) (NCEA) or state (54) (CEA).
+    pub eta_hat: V5,
+    /// The estimate the control laws use (zero in Herbst case 3).
+    pub eta_hat_used: V5,
+    /// Parameter estimates as used (zero in Herbst cases 2 and 3).
+    pub theta1_hat: Vector3<f64>,
+    pub theta2_hat: Vector3<f64>,
+    /// Filtered regressor derivatives Wbar1_dot, Wbar2_dot (14).
+    pub wbar1_dot: SVector<f64, 10>,
+    pub wbar2_dot: SVector<f64, 15>,
+    /// Reference signals sigma_r, sigma_r_dot, ps_r, ps_r_dot (§5.5).
+    pub sigma_r: Vector2<f64>,
+    pub sigma_r_dot: Vector2<f64>,
+    pub ps_r: f64,
+    pub ps_r_dot: f64,
+    /// Virtual control (26) and its filtered version.
+    pub omega_bar_d: Vector2<f64>,
+    pub omega_bar_r: Vector2<f64>,
+    pub omega_bar_r_dot: Vector2<f64>,
+    /// Tracking errors (2), (3) and compensated errors (24).
+    pub e1: Vector2<f64>,
+    pub e2: Vector3<f64>,
+    pub xi1: Vector2<f64>,
+    pub xi2: Vector3<f64>,
+    pub eps1: Vector2<f64>,
+    pub eps2: Vector3<f64>,
+    /// Pseudo-control v of (28).
+    pub v: Vector3<f64>,
+    /// Surface weight w_s(alpha) of the allocation (§5.6).
+    pub w_s: f64,
+    /// Nominal control u_d (28) and command-filter output u_c (29).
+    pub u_d: [f64; N_ACT],
+    pub u_c: [f64; N_ACT],
+    pub u_c_dot: [f64; N_ACT],
+}
+
+/// G1 = diag(1, −1) (§5): `G1 w = [w0, −w1]`; G1⁻¹ = G1.
+#[inline]
+fn g1(w: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(w[0], -w[1])
+}
+
+/// G1bar = [[0, 1, 0], [0, 0, −1]] (§5): `G1bar x = [x1, −x2]` for x ∈ R³.
+#[inline]
+fn g1bar(x: &Vector3<f64>) -> Vector2<f64> {
+    Vector2::new(x[1], -x[2])
+}
+
+/// G1barᵀ y = [0, y0, −y1].
+#[inline]
+fn g1bar_t(y: &Vector2<f64>) -> Vector3<f64> {
+    Vector3::new(0.0, y[0], -y[1])
+}
+
+/// The controller: configuration plus the airframe constants of its nominal model.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    pub config: ControllerConfig,
+    pub airframe: Airframe,
+    /// The unsteady model (a_i, b) the observer assumes; the paper treats h and B as known.
+    pub unsteady_model: UnsteadyVariation,
+    command_filter: LimitedCommandFilter,
+}
+
+impl Controller {
+    pub fn new(config: ControllerConfig, airframe: Airframe) -> Self {
+        let mut command_filter = LimitedCommandFilter::from_airframe(&airframe);
+        command_filter.dynamics = config.command_filter;
+        Self {
+            config,
+            airframe,
+            unsteady_model: UnsteadyVariation::default(),
+            command_filter,
+        }
+    }
+
+    fn uses_ii_observer(&self) -> bool {
+        self.config.scheme == Scheme::Ncea
+    }
+
+    /// Initial controller state (MODEL.md §5.2–5.7, A11), in the order of §5.7:
+    /// filters at rest at the measured state, references at rest at the initial value,
+    /// theta_hat(0) = 0 → omega_bar_d(0) → omega_bar_r(0) := omega_bar_d(0) → eps2(0) → phi2(0)
+    /// = −Gamma2 D2ᵀ eps2(0) so that theta2_hat(0) = 0 exactly.
+    pub fn initial_state(&self, meas: &Measurements, cmd: &Commands) -> [f64; N_CTRL] {
+        let _ = cmd;
+        let mut xc = [0.0; N_CTRL];
+        let m = &meas.signals;
+        let mf = regressors::evaluate(&self.airframe, m);
+        xc[SIGMA_HAT] = m.alpha;
+        xc[SIGMA_HAT + 1] = m.beta;
+        for i in 0..3 {
+            xc[OMEGA_HAT + i] = mf.omega[i];
+        }
+        for i in 0..10 {
+            xc[WBAR + i] = mf.w1[(i / 5, i % 5)];
+        }
+        for i in 0..15 {
+            xc[WBAR + 10 + i] = mf.w2[(i / 5, i % 5)];
+        }
+        xc[U_C..U_C + N_ACT].copy_from_slice(&m.delta);
+        // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
+        xc[REF] = m.alpha;
+        // omega_bar_d(0) with eta_hat = theta_hat = 0, e1 = 0 (sigma_r = sigma), xi = 0.
+        let sig = self.evaluate(meas, cmd, &xc, None);
+        xc[OMEGA_BAR_R] = sig.omega_bar_d[0];
+        xc[OMEGA_BAR_R + 1] = sig.omega_bar_d[1];
+        if self.uses_ii_observer() && self.config.compensate_parameters {
+            let sig = self.evaluate(meas, cmd, &xc, None);
+            let g2 = Vector3::from(self.config.gamma2);
+            let phi1 = -self.config.gamma1 * mf.d1.transpose() * sig.eps1;
+            let phi2 = -g2.component_mul(&(mf.d2.transpose() * sig.eps2));
+            for i in 0..3 {
+                xc[PHI1 + i] = phi1[i];
+                xc[PHI2 + i] = phi2[i];
+            }
+        }
+        xc
+    }
+
+    /// Evaluate the controller: algebraic signals and, when `dxc` is given, the state
+    /// derivative.
+    pub fn evaluate(
+        &self,
+        meas: &Measurements,
+        cmd: &Commands,
+        xc: &[f64],
+        dxc: Option<&mut [f64]>,
+    ) -> ControllerSignals {
+        debug_assert_eq!(xc.len(), N_CTRL);
+        let cfg = &self.config;
+        let m = &meas.signals;
+        let mf = regressors::evaluate(&self.airframe, m);
+        let sigma = Vector2::new(m.alpha, m.beta);
+        let omega = mf.omega;
+        let omega_bar = Vector2::new(omega[1], omega[2]);
+        let delta = ActVector::from_column_slice(&m.delta);
+        let k1 = Vector2::from(cfg.k1);
+        let k2 = Vector3::from(cfg.k2);
+        let a1 = Vector2::from(cfg.a1);
+        let a2 = Vector3::from(cfg.a2);
+
+        // State filter errors (7).
+        let z1 = Vector2::new(xc[SIGMA_HAT], xc[SIGMA_HAT + 1]) - sigma;
+        let z2 = Vector3::new(xc[OMEGA_HAT], xc[OMEGA_HAT + 1], xc[OMEGA_HAT + 2]) - omega;
+
+        // Observer estimate: (9), (12) for the NCEA; a state for the CEA (54).
+        let state5 = V5::from_column_slice(&xc[PHI0..PHI0 + N_ETA]);
+        let eta_hat = if self.uses_ii_observer() {
+            state5 - cfg.gamma0 * (mf.w1.transpose() * z1 + mf.w2.transpose() * z2)
+        } else {
+            state5
+        };
+        let eta_hat_used = if cfg.compensate_unsteady {
+            eta_hat
+        } else {
+            V5::zeros()
+        };
+
+        // References (§5.5) and errors (2), (3), (24).
+        let sigma_r = Vector2::new(xc[REF], xc[REF + 1]);
+        let sigma_r_dot = Vector2::new(xc[REF_DOT], xc[REF_DOT + 1]);
+        let (ps_r, ps_r_dot) = (xc[REF + 2], xc[REF_DOT + 2]);
+        let omega_bar_r = Vector2::new(xc[OMEGA_BAR_R], xc[OMEGA_BAR_R + 1]);
+        let omega_bar_r_dot = Vector2::new(xc[OMEGA_BAR_R_DOT], xc[OMEGA_BAR_R_DOT + 1]);
+        let xi1 = Vector2::new(xc[XI1], xc[XI1 + 1]);
+        let xi2 = Vector3::new(xc[XI2], xc[XI2 + 1], xc[XI2 + 2]);
+        let e1 = sigma - sigma_r;
+        let e2 = omega - Vector3::new(ps_r, omega_bar_r[0], omega_bar_r[1]);
+        let eps1 = e1 - xi1;
+        let eps2 = e2 - xi2;
+
+        // Parameter estimates: (34), (39) for the NCEA; states for the CEA.
+        let g2vec = Vector3::from(cfg.gamma2);
+        let (theta1_hat, theta2_hat) = if !cfg.compensate_parameters {
+            (Vector3::zeros(), Vector3::zeros())
+        } else if self.uses_ii_observer() {
+            (
+                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2])
+                    + cfg.gamma1 * mf.d1.transpose() * eps1,
+                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2])
+                    + g2vec.component_mul(&(mf.d2.transpose() * eps2)),
+            )
+        } else {
+            (
+                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2]),
+                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2]),
+            )
+        };
+
+        // Virtual control (26): omega_bar_d = G1 [−f1 − W1 eta_hat − D1 theta1_hat + sigma_r_dot − A1 e1].
+        let omega_bar_d = g1(
+            &(-mf.f1 - mf.w1 * eta_hat_used - mf.d1 * theta1_hat + sigma_r_dot
+                - a1.component_mul(&e1)),
+        );
+
+        // Control law (28): v = −f2 − W2 eta_hat − D2 theta2_hat + omega_r_dot − A2 e2 − G1barᵀ eps1.
+        let omega_r_dot = Vector3::new(ps_r_dot, omega_bar_r_dot[0], omega_bar_r_dot[1]);
+        let v = -mf.f2 - mf.w2 * eta_hat_used - mf.d2 * theta2_hat + omega_r_dot
+            - a2.component_mul(&e2)
+            - g1bar_t(&eps1);
+        let w_s = effectiveness::surface_weight(m.alpha);
+        let u_d_vec =
+            effectiveness::allocate(&mf.g2, w_s, &v).unwrap_or_else(|| ActVector::repeat(f64::NAN));
+        let mut u_d = [0.0; N_ACT];
+        u_d.copy_from_slice(u_d_vec.as_slice());
+        let mut u_c = [0.0; N_ACT];
+        let mut u_c_dot = [0.0; N_ACT];
+        u_c.copy_from_slice(&xc[U_C..U_C + N_ACT]);
+        u_c_dot.copy_from_slice(&xc[U_C_DOT..U_C_DOT + N_ACT]);
+
+        let mut wbar1_dot = SVector::<f64, 10>::zeros();
+        let mut wbar2_dot = SVector::<f64, 15>::zeros();
+        wbar1_dot.copy_from_slice(&xc[WBAR_DOT..WBAR_DOT + 10]);
+        wbar2_dot.copy_from_slice(&xc[WBAR_DOT + 10..WBAR_DOT + 25]);
+
+        if let Some(dx) = dxc {
+            dx.fill(0.0);
+            // State filter (7).
+            let sigma_hat_dot = mf.f1 + mf.w1 * eta_hat + g1(&omega_bar) + mf.d1 * theta1_hat
+                - k1.component_mul(&z1);
+            let omega_hat_dot = mf.f2 + mf.w2 * eta_hat + mf.g2 * delta + mf.d2 * theta2_hat
+                - k2.component_mul(&z2);
+            dx[SIGMA_HAT] = sigma_hat_dot[0];
+            dx[SIGMA_HAT + 1] = sigma_hat_dot[1];
+            for i in 0..3 {
+                dx[OMEGA_HAT + i] = omega_hat_dot[i];
+            }
+
+            // Unsteady model known to the controller (§4.5): h(x) and B(sigma).
+            let uc = unsteady::coefficients(m.alpha, &self.unsteady_model);
+            let h = V5::from(unsteady::forcing(&uc, meas.alpha_dot, meas.beta_dot));
+            // Row-major storage reshaped column-major gives the transposes directly.
+            let wbar1_dot_t = wbar1_dot.reshape_generic(nalgebra::Const::<5>, nalgebra::Const::<2>);
+            let wbar2_dot_t = wbar2_dot.reshape_generic(nalgebra::Const::<5>, nalgebra::Const::<3>);
+            let obs = if self.uses_ii_observer() {
+                // (15): phi0_dot.
+                cfg.gamma0
+                    * (wbar1_dot_t * z1
+                        - mf.w1.transpose() * k1.component_mul(&z1)
+                        - mf.w1.transpose() * z1
+                        + wbar2_dot_t * z2
+                        - mf.w2.transpose() * k2.component_mul(&z2)
+                        - mf.w2.transpose() * z2)
+                    + h
+                    - uc.b * eta_hat
+            } else {
+                // (54): eta_hat_dot = h − B eta_hat − Wᵀ z.
+                h - uc.b * eta_hat - mf.w1.transpose() * z1 - mf.w2.transpose() * z2
+            };
+            for i in 0..N_ETA {
+                dx[PHI0 + i] = obs[i];
+            }
+
+            // Regressor filter (14) on every element of W1 and W2 (only the NCEA uses it).
+            if self.uses_ii_observer() {
+                let rf: &SecondOrderFilter = &cfg.regressor_filter;
+                for i in 0..N_W {
+                    let w = if i < 10 {
+                        mf.w1[(i / 5, i % 5)]
+                    } else {
+                        mf.w2[((i - 10) / 5, (i - 10) % 5)]
+                    };
+                    let (d, dd) = rf.derivative(xc[WBAR + i], xc[WBAR_DOT + i], w);
+                    dx[WBAR + i] = d;
+                    dx[WBAR_DOT + i] = dd;
+                }
+            }
+
+            // Estimators.
+            if cfg.compensate_parameters {
+                let (d1dot, d2dot) = self.d_dot(&mf, meas);
+                let (p1, p2) = if self.uses_ii_observer() {
+                    // (37), (41).
+                    let p1 = cfg.gamma1
+                        * (mf.d1.transpose() * (-g1bar(&eps2) + a1.component_mul(&eps1))
+                            - d1dot.transpose() * eps1);
+                    let p2 = g2vec.component_mul(
+                        &(mf.d2.transpose() * (g1bar_t(&eps1) + a2.component_mul(&eps2))
+                            - d2dot.transpose() * eps2),
+                    );
+                    (p1, p2)
+                } else {
+                    // (54).
+                    (
+                        cfg.gamma3 * mf.d1.transpose() * eps1,
+                        Vector3::from(cfg.gamma4).component_mul(&(mf.d2.transpose() * eps2)),
+                    )
+                };
+                for i in 0..3 {
+                    dx[PHI1 + i] = p1[i];
+                    dx[PHI2 + i] = p2[i];
+                }
+            }
+
+            // Virtual-control command filter (§5.5).
+            let vf = &cfg.virtual_filter;
+            for i in 0..2 {
+                let (d, dd) = vf.derivative(omega_bar_r[i], omega_bar_r_dot[i], omega_bar_d[i]);
+                dx[OMEGA_BAR_R + i] = d;
+                dx[OMEGA_BAR_R_DOT + i] = dd;
+            }
+
+            // Command filter (29).
+            let (d, dd) = self.command_filter.derivative(&u_c, &u_c_dot, &u_d);
+            dx[U_C..U_C + N_ACT].copy_from_slice(&d);
+            dx[U_C_DOT..U_C_DOT + N_ACT].copy_from_slice(&dd);
+
+            // Auxiliary filters (23), (30).
+            let xi1_dot = -a1.component_mul(&xi1) + g1(&(omega_bar_r - omega_bar_d)) + g1bar(&xi2);
+            let xi2_dot = -a2.component_mul(&xi2) + mf.g2 * (delta - u_d_vec);
+            dx[XI1] = xi1_dot[0];
+            dx[XI1 + 1] = xi1_dot[1];
+            for i in 0..3 {
+                dx[XI2 + i] = xi2_dot[i];
+            }
+
+            // Reference models (§5.5).
+            let rf = &cfg.reference_filter;
+            for (i, input) in [cmd.alpha_d, cmd.beta_d, cmd.ps_d].into_iter().enumerate() {
+                let (d, dd) = rf.derivative(xc[REF + i], xc[REF_DOT + i], input);
+                dx[REF + i] = d;
+                dx[REF_DOT + i] = dd;
+            }
+        }
+
+        ControllerSignals {
+            model: mf,
+            z1,
+            z2,
+            eta_hat,
+            eta_hat_used,
+            theta1_hat,
+            theta2_hat,
+            wbar1_dot,
+            wbar2_dot,
+            sigma_r,
+            sigma_r_dot,
+            ps_r,
+            ps_r_dot,
+            omega_bar_d,
+            omega_bar_r,
+            omega_bar_r_dot,
+            e1,
+            e2,
+            xi1,
+            xi2,
+            eps1,
+            eps2,
+            v,
+            w_s,
+            u_d,
+            u_c,
+            u_c_dot,
+        }
+    }
+
+    /// Total derivatives of D1, D2 (§5.8): `D1dot = dD1/dalpha alpha_dot + dD1/dbeta beta_dot +
+    /// D1 (Qbar_dot/Qbar − Vt_dot/Vt)`, `D2dot = dD2/dalpha alpha_dot + D2 Qbar_dot/Qbar`,
+    /// `Qbar_dot/Qbar = 2 Vt_dot/Vt + (drho/dh) h_dot / rho`. With `full_d_dot = false` only the
+    /// alpha/beta terms are kept.
+    pub fn d_dot(
+        &self,
+        mf: &ModelFunctions,
+        meas: &Measurements,
+    ) -> (Matrix2x3<f64>, Matrix3<f64>) {
+        let m = &meas.signals;
+        let mut d1dot = mf.dd1_dalpha * meas.alpha_dot + mf.dd1_dbeta * meas.beta_dot;
+        let mut d2dot = mf.dd2_dalpha * meas.alpha_dot;
+        if self.config.full_d_dot {
+            let air = atmosphere::air(m.h);
+            let qbar_rate = 2.0 * meas.vt_dot / m.vt
+                + air.density_gradient_kg_m4 * meas.h_dot / air.density_kg_m3;
+            d1dot += mf.d1 * (qbar_rate - meas.vt_dot / m.vt);
+            d2dot += mf.d2 * qbar_rate;
+        }
+        (d1dot, d2dot)
+    }
+}

@@ -1,0 +1,190 @@
+//! The closed loop (MODEL.md §7): plant (25 states) and controller (95 states) in one flat state
+//! vector integrated by the one RK4, with every algebraic signal re-evaluated at every stage and
+//! commands and thrust evaluated at the stage time.
+//!
+//! The controller sees only [`Measurements`]; the plant's true eta and theta reach the outside
+//! world only through [`Frame::manifold`], computed here from the truth for logging and metrics,
+//! never fed back.
+
+use super::open_loop::renormalise_quaternion;
+use super::system::System;
+use crate::control::controller::{Commands, Controller, ControllerSignals, Measurements};
+use crate::control::layout::{N_CTRL, U_C};
+use crate::control::regressors::Measured;
+use crate::model::airframe::N_ACT;
+use crate::model::plant::{Plant, PlantEval, PlantInput, PlantState, N_PLANT, STATE_NAMES};
+use nalgebra::{SVector, Vector3};
+
+/// Length of the closed-loop state vector.
+pub const N_CLOSED: usize = N_PLANT + N_CTRL;
+
+/// Raw commands and thrust at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Scheduled {
+    pub commands: Commands,
+    /// Thrust per engine [N].
+    pub thrust_n: f64,
+}
+
+/// Time-dependent inputs of a scenario (commands and thrust schedule, MODEL.md §8).
+pub trait Schedule {
+    fn at(&self, t: f64) -> Scheduled;
+}
+
+impl<F: Fn(f64) -> Scheduled> Schedule for F {
+    fn at(&self, t: f64) -> Scheduled {
+        self(t)
+    }
+}
+
+/// Manifold residuals (MODEL.md §9) from the truth: eta_tilde = eta_hat − eta and
+/// theta_tilde = theta_hat − theta with the estimates the control law actually uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Manifold {
+    pub eta_tilde: SVector<f64, 5>,
+    pub theta1_tilde: Vector3<f64>,
+    pub theta2_tilde: Vector3<f64>,
+    /// W1 eta_tilde, W2 eta_tilde, D1 theta1_tilde, D2 theta2_tilde.
+    pub w1_eta_tilde: nalgebra::Vector2<f64>,
+    pub w2_eta_tilde: Vector3<f64>,
+    pub d1_theta1_tilde: nalgebra::Vector2<f64>,
+    pub d2_theta2_tilde: Vector3<f64>,
+    /// Norms r_W1, r_W2, r_D1, r_D2 and r_W = sqrt(r_W1² + r_W2²) (SI).
+    pub r_w1: f64,
+    pub r_w2: f64,
+    pub r_w: f64,
+    pub r_d1: f64,
+    pub r_d2: f64,
+}
+
+/// Everything computed at one sample: the complete record a sink can observe.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    pub t_s: f64,
+    pub plant_state: PlantState,
+    pub plant: PlantEval,
+    pub scheduled: Scheduled,
+    pub control: ControllerSignals,
+    pub manifold: Manifold,
+}
+
+/// Plant + controller + schedule as one [`System`].
+#[derive(Debug, Clone)]
+pub struct ClosedLoop<S: Schedule> {
+    pub plant: Plant,
+    pub controller: Controller,
+    pub schedule: S,
+}
+
+fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64) -> Measurements {
+    Measurements {
+        signals: Measured {
+            vt: x.vt,
+            alpha: x.alpha,
+            beta: x.beta,
+            p: x.p,
+            q: x.q,
+            r: x.r,
+            quat: x.quat,
+            h: x.h,
+            thrust_n,
+            delta: x.delta,
+        },
+        // §5.9: the true plant derivative at this stage (air data + accelerometers, noise-free).
+        alpha_dot: eval.dx.alpha,
+        beta_dot: eval.dx.beta,
+        vt_dot: eval.dx.vt,
+        h_dot: eval.dx.h,
+    }
+}
+
+impl<S: Schedule> ClosedLoop<S> {
+    fn plant_part(&self, t: f64, x: &[f64]) -> (PlantState, PlantEval, Scheduled, Measurements) {
+        let ps = PlantState::from_slice(&x[..N_PLANT]);
+        let sched = self.schedule.at(t);
+        let mut u_c = [0.0; N_ACT];
+        u_c.copy_from_slice(&x[N_PLANT + U_C..N_PLANT + U_C + N_ACT]);
+        let input = PlantInput {
+            u_c,
+            thrust_n: sched.thrust_n,
+        };
+        let eval = self.plant.evaluate(&ps, &input);
+        let meas = measurements(&ps, &eval, sched.thrust_n);
+        (ps, eval, sched, meas)
+    }
+
+    /// Initial closed-loop state from the plant's initial (trim) state (MODEL.md §5.7, A11).
+    pub fn initial_state(&self, plant0: &PlantState) -> [f64; N_CLOSED] {
+        let mut x = [0.0; N_CLOSED];
+        plant0.write_to(&mut x);
+        // u_c(0) = delta(0), so the plant sees its trim commands while measuring.
+        x[N_PLANT + U_C..N_PLANT + U_C + N_ACT].copy_from_slice(&plant0.delta);
+        let (_, _, sched, meas) = self.plant_part(0.0, &x);
+        let xc = self.controller.initial_state(&meas, &sched.commands);
+        x[N_PLANT..].copy_from_slice(&xc);
+        x
+    }
+
+    /// The full record at `(t, x)`, including the truth-based manifold residuals.
+    pub fn frame(&self, t: f64, x: &[f64; N_CLOSED]) -> Frame {
+        let (ps, eval, sched, meas) = self.plant_part(t, x);
+        let control = self
+            .controller
+            .evaluate(&meas, &sched.commands, &x[N_PLANT..], None);
+        let mf = &control.model;
+        let eta = SVector::<f64, 5>::from_column_slice(&ps.eta);
+        let eta_tilde = control.eta_hat_used - eta;
+        let theta1_tilde = control.theta1_hat - self.plant.uncertainty.theta1();
+        let theta2_tilde = control.theta2_hat - self.plant.uncertainty.theta2();
+        let w1e = mf.w1 * eta_tilde;
+        let w2e = mf.w2 * eta_tilde;
+        let d1t = mf.d1 * theta1_tilde;
+        let d2t = mf.d2 * theta2_tilde;
+        let (r_w1, r_w2) = (w1e.norm(), w2e.norm());
+        Frame {
+            t_s: t,
+            plant_state: ps,
+            plant: eval,
+            scheduled: sched,
+            control,
+            manifold: Manifold {
+                eta_tilde,
+                theta1_tilde,
+                theta2_tilde,
+                w1_eta_tilde: w1e,
+                w2_eta_tilde: w2e,
+                d1_theta1_tilde: d1t,
+                d2_theta2_tilde: d2t,
+                r_w1,
+                r_w2,
+                r_w: r_w1.hypot(r_w2),
+                r_d1: d1t.norm(),
+                r_d2: d2t.norm(),
+            },
+        }
+    }
+}
+
+impl<S: Schedule> System<N_CLOSED> for ClosedLoop<S> {
+    fn state_names(&self) -> [&'static str; N_CLOSED] {
+        let mut names = [""; N_CLOSED];
+        names[..N_PLANT].copy_from_slice(&STATE_NAMES);
+        names[N_PLANT..].copy_from_slice(&crate::control::layout::state_names());
+        names
+    }
+
+    fn derivative(&self, t: f64, x: &[f64; N_CLOSED], dx: &mut [f64; N_CLOSED]) {
+        let (_, eval, sched, meas) = self.plant_part(t, x);
+        eval.dx.write_to(&mut dx[..N_PLANT]);
+        self.controller.evaluate(
+            &meas,
+            &sched.commands,
+            &x[N_PLANT..],
+            Some(&mut dx[N_PLANT..]),
+        );
+    }
+
+    fn post_step(&self, x: &mut [f64; N_CLOSED]) {
+        renormalise_quaternion(x);
+    }
+}
