@@ -65,7 +65,7 @@ pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String), Config
     Ok((value, text))
 }
 
-fn unknown_field_name(message: &str) -> Option<String> {
+pub fn unknown_field_name(message: &str) -> Option<String> {
     let rest = message.strip_prefix("unknown field `")?;
     let end = rest.find('`')?;
     Some(rest[..end].to_string())

@@ -1,0 +1,552 @@
+//! Scenarios (MODEL.md §8): plain TOML documents describing one run — initial condition, true
+//! uncertainties, command profiles, thrust schedule, controller configuration, duration and step.
+//!
+//! The eight built-in scenarios are embedded in the binary. A document may name a `base`
+//! (a built-in name or another file) and override any part of it: tables merge key by key,
+//! every other value replaces the base's. The same mechanism serves command-line overrides
+//! (`--set controller.gamma2=[2e-3,2e-3,2e-3]`), so a sensitivity variant is one short file or
+//! one flag, never a copy of a scenario.
+//!
+//! Every error names the document, the field path and the value.
+
+use super::closed_loop::{ClosedLoop, Schedule, Scheduled, N_CLOSED};
+use super::divergence::Envelope;
+use super::profile::Profile;
+use crate::config::{ConfigError, Validator};
+use crate::control::config::ControllerConfig;
+use crate::control::controller::{Commands, Controller};
+use crate::model::plant::Uncertainty;
+use crate::model::{trim, Airframe, Plant, Trim, TrimError, TrimRequest};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The built-in scenarios: (name, TOML text).
+pub const BUILTIN_SCENARIOS: [(&str, &str); 8] = [
+    ("aoa-ncea", include_str!("scenarios/aoa-ncea.toml")),
+    ("aoa-cea1", include_str!("scenarios/aoa-cea1.toml")),
+    ("aoa-cea2", include_str!("scenarios/aoa-cea2.toml")),
+    ("aoa-cea3", include_str!("scenarios/aoa-cea3.toml")),
+    ("herbst-case1", include_str!("scenarios/herbst-case1.toml")),
+    ("herbst-case2", include_str!("scenarios/herbst-case2.toml")),
+    ("herbst-case3", include_str!("scenarios/herbst-case3.toml")),
+    ("herbst-saturation", include_str!("scenarios/herbst-saturation.toml")),
+];
+
+/// Initial condition: level trim (MODEL.md §6).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialSpec {
+    pub altitude_m: f64,
+    pub alpha_deg: f64,
+}
+
+/// Raw commands (MODEL.md §8).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandSpec {
+    pub alpha_deg: Profile,
+    pub beta_deg: Profile,
+    /// Stability-axis roll rate command [deg/s].
+    pub ps_dps: Profile,
+}
+
+/// A thrust knot value: a number [N] or the keyword `"trim"` (the trim thrust).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ThrustValue {
+    Newton(f64),
+    Keyword(ThrustKeyword),
+}
+
+/// Keywords allowed as thrust knot values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ThrustKeyword {
+    Trim,
+}
+
+/// Thrust per engine as a knot profile (MODEL.md §8: `KNOTS(t; (t0, T_trim), …)`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrustSpec {
+    /// `[time_s, thrust_n | "trim"]` pairs.
+    pub knots: Vec<(f64, ThrustValue)>,
+}
+
+impl ThrustSpec {
+    /// The thrust profile with `"trim"` replaced by the trim thrust.
+    pub fn resolve(&self, trim_thrust_n: f64) -> Profile {
+        Profile::Knots {
+            knots: self
+                .knots
+                .iter()
+                .map(|(t, v)| {
+                    [
+                        *t,
+                        match v {
+                            ThrustValue::Newton(n) => *n,
+                            ThrustValue::Keyword(ThrustKeyword::Trim) => trim_thrust_n,
+                        },
+                    ]
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A complete scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration_s: f64,
+    pub step_s: f64,
+    /// Airframe file (relative paths are relative to the scenario file); default built-in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub airframe: Option<PathBuf>,
+    pub initial: InitialSpec,
+    #[serde(default)]
+    pub uncertainty: Uncertainty,
+    pub commands: CommandSpec,
+    pub thrust: ThrustSpec,
+    #[serde(default)]
+    pub controller: ControllerConfig,
+    #[serde(default)]
+    pub envelope: Envelope,
+}
+
+/// A scenario problem.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("unknown scenario `{name}`: not a built-in ({known}) and no such file")]
+    Unknown { name: String, known: String },
+    #[error("{file}: `base` chain is deeper than {depth} documents (a cycle?)")]
+    BaseTooDeep { file: String, depth: usize },
+    #[error("{file}: cannot build the initial condition: {source}")]
+    Trim {
+        file: String,
+        #[source]
+        source: TrimError,
+    },
+}
+
+/// A loaded, validated scenario with the text it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    pub spec: ScenarioSpec,
+    /// Where it came from (built-in name or file path), for errors and provenance.
+    pub source: String,
+    /// The resolved document (base merged, overrides applied) as TOML.
+    pub resolved_toml: String,
+    /// The airframe it flies.
+    pub airframe: Airframe,
+}
+
+const MAX_BASE_DEPTH: usize = 8;
+
+fn builtin_text(name: &str) -> Option<&'static str> {
+    BUILTIN_SCENARIOS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+}
+
+fn known_names() -> String {
+    BUILTIN_SCENARIOS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Parse TOML text into a table, reporting syntax errors with line, key and value.
+fn parse_table(file: &str, text: &str) -> Result<toml::Table, ConfigError> {
+    crate::config::parse_toml::<toml::Table>(file, text)
+}
+
+/// Merge `over` into `base`: tables recursively, everything else replaced.
+pub fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+/// Resolve a document's `base` chain into one table. `dir` resolves relative base paths.
+fn resolve_table(
+    file: &str,
+    text: &str,
+    dir: Option<&Path>,
+    depth: usize,
+) -> Result<toml::Table, ScenarioError> {
+    if depth > MAX_BASE_DEPTH {
+        return Err(ScenarioError::BaseTooDeep {
+            file: file.to_string(),
+            depth: MAX_BASE_DEPTH,
+        });
+    }
+    let mut table = parse_table(file, text)?;
+    let Some(base) = table.remove("base") else {
+        return Ok(table);
+    };
+    let base_name = match base {
+        toml::Value::String(s) => s,
+        other => {
+            return Err(Validator::new(file)
+                .error("base", other, "must be a built-in scenario name or a file path")
+                .into())
+        }
+    };
+    let mut merged = if let Some(t) = builtin_text(&base_name) {
+        resolve_table(&format!("<built-in scenario {base_name}>"), t, None, depth + 1)?
+    } else {
+        let path = match dir {
+            Some(d) => d.join(&base_name),
+            None => PathBuf::from(&base_name),
+        };
+        if !path.is_file() {
+            return Err(ScenarioError::Unknown {
+                name: base_name,
+                known: known_names(),
+            });
+        }
+        let ptext = std::fs::read_to_string(&path).map_err(|e| ConfigError::Io {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        resolve_table(&path.display().to_string(), &ptext, path.parent(), depth + 1)?
+    };
+    merge(&mut merged, table);
+    Ok(merged)
+}
+
+/// Apply `path=value` overrides (`controller.a2=[6.3, 6.3, 6.3]`); the value is TOML.
+pub fn apply_overrides(
+    table: &mut toml::Table,
+    overrides: &[String],
+) -> Result<(), ConfigError> {
+    for o in overrides {
+        let file = "--set";
+        let Some((path, value)) = o.split_once('=') else {
+            return Err(Validator::new(file).error(o, o, "expected PATH=VALUE"));
+        };
+        let path = path.trim();
+        let value: toml::Value = {
+            let doc = format!("v = {}", value.trim());
+            let t: toml::Table = crate::config::parse_toml(file, &doc).map_err(|_| {
+                Validator::new(file).error(path, value, "value is not valid TOML")
+            })?;
+            t.get("v").cloned().unwrap_or(toml::Value::Boolean(false))
+        };
+        let mut keys: Vec<&str> = path.split('.').collect();
+        let Some(last) = keys.pop() else {
+            return Err(Validator::new(file).error(path, value, "empty path"));
+        };
+        let mut cur = &mut *table;
+        for k in keys {
+            let entry = cur
+                .entry(k.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            cur = match entry {
+                toml::Value::Table(t) => t,
+                _ => return Err(Validator::new(file).error(path, value, "path runs through a non-table value")),
+            };
+        }
+        cur.insert(last.to_string(), value);
+    }
+    Ok(())
+}
+
+/// Look up a dotted path (`a.b[2].c` style from serde_path_to_error) in a table for messages.
+fn value_at(table: &toml::Table, path: &str) -> String {
+    let mut cur = toml::Value::Table(table.clone());
+    for part in path.split('.') {
+        let (key, idx) = match part.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        let next = match &cur {
+            toml::Value::Table(t) => t.get(key).cloned(),
+            _ => None,
+        };
+        let Some(mut next) = next else {
+            return String::from("(missing)");
+        };
+        if let Some(i) = idx {
+            next = match next {
+                toml::Value::Array(a) => match a.get(i) {
+                    Some(v) => v.clone(),
+                    None => return String::from("(missing)"),
+                },
+                other => other,
+            };
+        }
+        cur = next;
+    }
+    cur.to_string()
+}
+
+impl Scenario {
+    /// Names of the built-in scenarios.
+    pub fn builtin_names() -> Vec<&'static str> {
+        BUILTIN_SCENARIOS.iter().map(|(n, _)| *n).collect()
+    }
+
+    /// Load a built-in scenario by name, or a scenario file by path, with overrides.
+    pub fn load(name_or_path: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
+        if let Some(text) = builtin_text(name_or_path) {
+            let file = format!("<built-in scenario {name_or_path}>");
+            let mut table = resolve_table(&file, text, None, 0)?;
+            apply_overrides(&mut table, overrides)?;
+            return Self::from_table(&file, table, None);
+        }
+        let path = Path::new(name_or_path);
+        if !path.is_file() {
+            return Err(ScenarioError::Unknown {
+                name: name_or_path.to_string(),
+                known: known_names(),
+            });
+        }
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let mut table = resolve_table(&file, &text, path.parent(), 0)?;
+        apply_overrides(&mut table, overrides)?;
+        Self::from_table(&file, table, path.parent())
+    }
+
+    /// Parse a scenario from TOML text (`file` names it in errors).
+    pub fn from_toml_str(file: &str, text: &str) -> Result<Self, ScenarioError> {
+        let table = resolve_table(file, text, None, 0)?;
+        Self::from_table(file, table, None)
+    }
+
+    fn from_table(
+        file: &str,
+        table: toml::Table,
+        dir: Option<&Path>,
+    ) -> Result<Self, ScenarioError> {
+        let value = toml::Value::Table(table.clone());
+        let spec: ScenarioSpec = serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.inner().to_string();
+            let field = crate::config::unknown_field_name(&message)
+                .map(|f| {
+                    if path == "." || path.is_empty() {
+                        f
+                    } else {
+                        let parent = path.rsplit_once('.').map_or("", |(p, _)| p);
+                        if parent.is_empty() {
+                            f
+                        } else {
+                            format!("{parent}.{f}")
+                        }
+                    }
+                })
+                .unwrap_or_else(|| path.clone());
+            ConfigError::Parse {
+                file: file.to_string(),
+                line: 0,
+                value: value_at(&table, &field),
+                field,
+                message,
+            }
+        })?;
+        let airframe = match &spec.airframe {
+            None => Airframe::builtin(),
+            Some(p) => {
+                let p = match dir {
+                    Some(d) if p.is_relative() => d.join(p),
+                    _ => p.clone(),
+                };
+                Airframe::from_file(&p)?
+            }
+        };
+        validate(file, &spec, &airframe)?;
+        let resolved_toml = toml::to_string(&spec).unwrap_or_default();
+        Ok(Self {
+            spec,
+            source: file.to_string(),
+            resolved_toml,
+            airframe,
+        })
+    }
+
+    /// Build the closed loop at its trimmed initial condition.
+    pub fn build(&self) -> Result<BuiltScenario, ScenarioError> {
+        let spec = &self.spec;
+        let plant = Plant::with_uncertainty(self.airframe.clone(), spec.uncertainty);
+        let trim = trim(
+            &plant,
+            &TrimRequest {
+                altitude_m: spec.initial.altitude_m,
+                alpha_rad: spec.initial.alpha_deg.to_radians(),
+            },
+        )
+        .map_err(|source| ScenarioError::Trim {
+            file: self.source.clone(),
+            source,
+        })?;
+        let schedule = ScenarioSchedule {
+            alpha_deg: spec.commands.alpha_deg.clone(),
+            beta_deg: spec.commands.beta_deg.clone(),
+            ps_dps: spec.commands.ps_dps.clone(),
+            thrust_n: spec.thrust.resolve(trim.thrust_n),
+        };
+        let thrust_range = schedule.thrust_n.value_range();
+        let af = &self.airframe;
+        if thrust_range.0 < af.thrust_min_n || thrust_range.1 > af.thrust_max_n {
+            let bad = if thrust_range.0 < af.thrust_min_n {
+                thrust_range.0
+            } else {
+                thrust_range.1
+            };
+            return Err(Validator::new(&self.source)
+                .error(
+                    "thrust.knots",
+                    bad,
+                    &format!(
+                        "thrust per engine must stay inside the airframe's range [{}, {}] N",
+                        af.thrust_min_n, af.thrust_max_n
+                    ),
+                )
+                .into());
+        }
+        let closed_loop = ClosedLoop {
+            plant,
+            controller: Controller::new(spec.controller, self.airframe.clone()),
+            schedule,
+        };
+        let x0 = closed_loop.initial_state(&trim.state);
+        Ok(BuiltScenario {
+            closed_loop,
+            x0,
+            trim,
+            step_s: spec.step_s,
+            n_steps: super::run::steps_for(spec.duration_s, spec.step_s),
+            envelope: spec.envelope,
+        })
+    }
+}
+
+/// Validate a parsed scenario: every field with its physical range, naming the field.
+fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigError> {
+    let v = Validator::new(file);
+    v.in_range("duration_s", s.duration_s, 1e-3, 600.0)?;
+    v.in_range("step_s", s.step_s, 1e-5, 0.05)?;
+    let n = s.duration_s / s.step_s;
+    if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+        return Err(v.error(
+            "duration_s",
+            s.duration_s,
+            &format!("must be a whole number of steps of step_s = {}", s.step_s),
+        ));
+    }
+    v.in_range("initial.altitude_m", s.initial.altitude_m, 100.0, 15_000.0)?;
+    v.in_range("initial.alpha_deg", s.initial.alpha_deg, -10.0, 60.0)?;
+    let u = &s.uncertainty;
+    for (name, val, lim) in [
+        ("uncertainty.d_cx", u.d_cx, 1.0),
+        ("uncertainty.d_cy", u.d_cy, 1.0),
+        ("uncertainty.d_cz", u.d_cz, 2.0),
+        ("uncertainty.d_cl", u.d_cl, 0.5),
+        ("uncertainty.d_cm", u.d_cm, 1.0),
+        ("uncertainty.d_cn", u.d_cn, 0.5),
+    ] {
+        v.in_range(name, val, -lim, lim)?;
+    }
+    // Commands: valid profiles, no step inside a ramp, inside the model's domain (MODEL.md §4:
+    // alpha ∈ [−10°, 90°], |beta| ≤ 30°).
+    for (field, p, lo, hi) in [
+        ("commands.alpha_deg", &s.commands.alpha_deg, -10.0, 85.0),
+        ("commands.beta_deg", &s.commands.beta_deg, -30.0, 30.0),
+        ("commands.ps_dps", &s.commands.ps_dps, -200.0, 200.0),
+    ] {
+        p.validate(&v, field)?;
+        p.validate_no_step_during_transition(&v, field)?;
+        let (min, max) = p.value_range();
+        if min < lo {
+            return Err(v.error(field, min, &format!("command leaves the envelope [{lo}, {hi}]")));
+        }
+        if max > hi {
+            return Err(v.error(field, max, &format!("command leaves the envelope [{lo}, {hi}]")));
+        }
+    }
+    if s.thrust.knots.is_empty() {
+        return Err(v.error("thrust.knots", "[]", "needs at least one knot"));
+    }
+    let mut last = f64::NEG_INFINITY;
+    for (i, (t, val)) in s.thrust.knots.iter().enumerate() {
+        let f = format!("thrust.knots[{i}]");
+        v.finite(&f, *t)?;
+        if *t <= last {
+            return Err(v.error(&f, t, "knot times must be strictly increasing"));
+        }
+        last = *t;
+        if let ThrustValue::Newton(n) = val {
+            if !n.is_finite() || *n < af.thrust_min_n || *n > af.thrust_max_n {
+                return Err(v.error(
+                    &f,
+                    n,
+                    &format!(
+                        "thrust per engine must lie in the airframe's range [{}, {}] N",
+                        af.thrust_min_n, af.thrust_max_n
+                    ),
+                ));
+            }
+        }
+    }
+    s.controller.validate(&v, "controller")?;
+    let e = &s.envelope;
+    v.finite("envelope.alpha_min_deg", e.alpha_min_deg)?;
+    v.finite("envelope.alpha_max_deg", e.alpha_max_deg)?;
+    if e.alpha_max_deg <= e.alpha_min_deg {
+        return Err(v.error("envelope.alpha_max_deg", e.alpha_max_deg, "must be > envelope.alpha_min_deg"));
+    }
+    v.positive("envelope.beta_max_deg", e.beta_max_deg)?;
+    v.non_negative("envelope.vt_min_m_s", e.vt_min_m_s)?;
+    Ok(())
+}
+
+/// The scenario's time-dependent inputs, evaluated at the RK4 stage time (MODEL.md §7).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioSchedule {
+    pub alpha_deg: Profile,
+    pub beta_deg: Profile,
+    pub ps_dps: Profile,
+    pub thrust_n: Profile,
+}
+
+impl Schedule for ScenarioSchedule {
+    fn at(&self, t: f64) -> Scheduled {
+        Scheduled {
+            commands: Commands {
+                alpha_d: self.alpha_deg.value(t).to_radians(),
+                beta_d: self.beta_deg.value(t).to_radians(),
+                ps_d: self.ps_dps.value(t).to_radians(),
+            },
+            thrust_n: self.thrust_n.value(t),
+        }
+    }
+}
+
+/// A scenario ready to integrate.
+#[derive(Debug, Clone)]
+pub struct BuiltScenario {
+    pub closed_loop: ClosedLoop<ScenarioSchedule>,
+    pub x0: [f64; N_CLOSED],
+    pub trim: Trim,
+    pub step_s: f64,
+    pub n_steps: usize,
+    pub envelope: Envelope,
+}
