@@ -21,7 +21,10 @@ fn plant_benches(c: &mut Criterion) {
     c.bench_function("plant_derivative", |b| {
         b.iter(|| black_box(plant.evaluate(black_box(&x), black_box(&u))))
     });
-    let sys = OpenLoop { plant: plant.clone(), input: move |_t| u };
+    let sys = OpenLoop {
+        plant: plant.clone(),
+        input: move |_t| u,
+    };
     let x0 = x.to_array();
     c.bench_function("plant_rk4_step", |b| {
         b.iter(|| {

@@ -13,6 +13,10 @@ struct Actuators {
 }
 
 impl System<7> for Actuators {
+    type Output = ();
+    fn evaluate(&self, t: f64, x: &[f64; 7], dx: &mut [f64; 7]) {
+        self.derivative(t, x, dx)
+    }
     fn state_names(&self) -> [&'static str; 7] {
         flightbench::model::ACTUATOR_NAMES
     }
@@ -30,7 +34,7 @@ fn large_step_moves_at_exactly_the_rate_limit_and_never_exceeds_magnitude() {
     let sys = Actuators { af, u_c };
     let mut x = [0.0; 7];
     let h = 0.005;
-    simulate(&sys, &mut x, h, 400, None, |_, t, x| {
+    simulate(&sys, &mut x, h, 400, None, |_, t, x, _| {
         let d = actuators::rates(&sys.af, &u_c, x);
         for i in 0..7 {
             assert!(
@@ -61,7 +65,7 @@ fn small_command_follows_first_order_lag_with_table_1_bandwidth() {
     let bw = af.act_bandwidth;
     let sys = Actuators { af, u_c };
     let mut x = [0.0; 7];
-    simulate(&sys, &mut x, 0.001, 500, None, |_, t, x| {
+    simulate(&sys, &mut x, 0.001, 500, None, |_, t, x, _| {
         for i in 0..7 {
             let exact = u_c[i] * (1.0 - (-bw[i] * t).exp());
             assert_close(&format!("delta[{i}] at t={t}"), x[i], exact, 1e-10);
@@ -77,6 +81,10 @@ struct Unsteady {
 }
 
 impl System<6> for Unsteady {
+    type Output = ();
+    fn evaluate(&self, t: f64, x: &[f64; 6], dx: &mut [f64; 6]) {
+        self.derivative(t, x, dx)
+    }
     fn state_names(&self) -> [&'static str; 6] {
         ["alpha", "eta_y", "eta_z", "eta_l", "eta_m", "eta_n"]
     }
@@ -98,7 +106,7 @@ fn eta_decays_with_rate_b_when_alpha_is_held() {
         let sys = Unsteady { alpha_dot: 0.0 };
         let eta0 = [0.1, -0.2, 0.05, 0.03, -0.04];
         let mut x = [alpha, eta0[0], eta0[1], eta0[2], eta0[3], eta0[4]];
-        simulate(&sys, &mut x, 0.001, 1000, None, |_, t, x| {
+        simulate(&sys, &mut x, 0.001, 1000, None, |_, t, x, _| {
             for i in 0..5 {
                 let exact = eta0[i] * (-b_expected * t).exp();
                 assert_close(&format!("eta[{i}] t={t}"), x[i + 1], exact, 1e-9);
@@ -113,7 +121,7 @@ fn eta_approaches_quasi_steady_value_during_a_pitch_ramp() {
     let rate = 20f64.to_radians();
     let sys = Unsteady { alpha_dot: rate };
     let mut x = [46f64.to_radians(), 0.0, 0.0, 0.0, 0.0, 0.0];
-    simulate(&sys, &mut x, 0.001, 2000, None, |_, _, _| {});
+    simulate(&sys, &mut x, 0.001, 2000, None, |_, _, _, _| {});
     let c = unsteady::coefficients(x[0], &UnsteadyVariation::default());
     let rates = [0.5 * rate, rate, 0.5 * rate, rate, 0.5 * rate];
     for i in 0..5 {

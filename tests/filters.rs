@@ -17,6 +17,10 @@ struct Step {
 }
 
 impl System<2> for Step {
+    type Output = ();
+    fn evaluate(&self, t: f64, x: &[f64; 2], dx: &mut [f64; 2]) {
+        self.derivative(t, x, dx)
+    }
     fn state_names(&self) -> [&'static str; 2] {
         ["y", "y_dot"]
     }
@@ -92,6 +96,10 @@ struct Limited<F: Fn(f64) -> [f64; N_ACT]> {
 }
 
 impl<F: Fn(f64) -> [f64; N_ACT]> System<14> for Limited<F> {
+    type Output = ();
+    fn evaluate(&self, t: f64, x: &[f64; 14], dx: &mut [f64; 14]) {
+        self.derivative(t, x, dx)
+    }
     fn state_names(&self) -> [&'static str; 14] {
         [
             "uc_da", "uc_de", "uc_dr", "uc_dyl", "uc_dyr", "uc_dzl", "uc_dzr", "ucd_da", "ucd_de",
@@ -278,6 +286,10 @@ fn rk4_lag_update_is_a_convex_combination() {
         g: [f64; 4],
     }
     impl System<1> for Lag {
+        type Output = ();
+        fn evaluate(&self, t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
+            self.derivative(t, x, dx)
+        }
         fn state_names(&self) -> [&'static str; 1] {
             ["x"]
         }

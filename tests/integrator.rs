@@ -14,6 +14,10 @@ struct Decay {
     calls: Cell<usize>,
 }
 impl System<1> for Decay {
+    type Output = ();
+    fn evaluate(&self, t: f64, x: &[f64; 1], dx: &mut [f64; 1]) {
+        self.derivative(t, x, dx)
+    }
     fn state_names(&self) -> [&'static str; 1] {
         ["y"]
     }
@@ -57,7 +61,7 @@ fn open_loop_trajectory(h: f64) -> [f64; 25] {
     };
     let mut x = t.state.to_array();
     x[4] = 0.02; // initial pitch-rate perturbation
-    simulate(&sys, &mut x, h, steps_for(5.0, h), None, |_, _, x| {
+    simulate(&sys, &mut x, h, steps_for(5.0, h), None, |_, _, x, _| {
         let a = x[1].to_degrees();
         assert!(a > 0.0 && a < 10.0, "alpha {a} left the smooth region");
     });
@@ -115,7 +119,7 @@ fn ground_contact_stops_the_run_with_reason_and_time() {
         0.005,
         2000,
         Some(&Envelope::default()),
-        |_, _, _| {},
+        |_, _, _, _| {},
     );
     let d = out.divergence.expect("must hit the ground");
     assert!(
@@ -189,7 +193,7 @@ fn non_finite_state_stops_the_run() {
         vt_min_m_s: -1.0,
         ..Envelope::default()
     };
-    let out = simulate(&sys, &mut x, 0.005, 100, Some(&env), |_, _, _| {});
+    let out = simulate(&sys, &mut x, 0.005, 100, Some(&env), |_, _, _, _| {});
     let d = out.divergence.expect("must stop");
     assert!(
         matches!(d.reason, DivergenceReason::NonFinite { .. }),

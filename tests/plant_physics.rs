@@ -79,7 +79,7 @@ fn gravity_only_conserves_specific_energy() {
         0.005,
         steps_for(10.0, 0.005),
         None,
-        |_, _, x| {
+        |_, _, x, _| {
             let e = 0.5 * x[0] * x[0] + G0 * x[12];
             worst = worst.max(((e - e0) / e0).abs());
             alpha_span = (alpha_span.0.min(x[1]), alpha_span.1.max(x[1]));
@@ -128,7 +128,7 @@ fn zero_moments_conserve_angular_momentum_and_rotational_energy() {
         0.005,
         steps_for(10.0, 0.005),
         None,
-        |_, _, x| {
+        |_, _, x, _| {
             let (h, k) = inv(x);
             wh = wh.max(((h - h0) / h0).abs());
             wk = wk.max(((k - k0) / k0).abs());
@@ -176,7 +176,7 @@ fn symmetric_flight_stays_exactly_symmetric() {
         0.005,
         steps_for(10.0, 0.005),
         None,
-        |_, _, x| {
+        |_, _, x, _| {
             let s = PlantState::from_slice(x);
             assert_eq!(s.beta, 0.0, "beta");
             assert_eq!(s.p, 0.0, "p");

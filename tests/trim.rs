@@ -85,7 +85,7 @@ fn trim_is_an_equilibrium_and_holds_open_loop() {
             0.005,
             steps_for(10.0, 0.005),
             None,
-            |_, _, x| {
+            |_, _, x, _| {
                 max_da = max_da.max((x[1] - t.alpha_rad).abs().to_degrees());
                 max_dv = max_dv.max((x[0] - t.vt_m_s).abs());
             },

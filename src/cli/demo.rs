@@ -72,7 +72,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
         h,
         n,
         Some(&Envelope::default()),
-        |k, time, x| {
+        |k, time, x, _| {
             if k % every == 0 {
                 let s = PlantState::from_slice(x);
                 println!(

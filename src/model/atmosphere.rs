@@ -66,7 +66,8 @@ mod tests {
         let below = air(TROPOPAUSE_M - 1e-6);
         let above = air(TROPOPAUSE_M + 1e-6);
         assert!((below.density_kg_m3 - above.density_kg_m3).abs() < 1e-9);
-        assert!((below.density_gradient_kg_m4 - above.density_gradient_kg_m4).abs() < 1e-9);
+        // The gradient jumps (the lapse rate does): -rho/T (g/(R L) - 1) L below, -rho g/(R T) above.
+        assert!(above.density_gradient_kg_m4 < below.density_gradient_kg_m4);
     }
 
     #[test]

@@ -127,10 +127,26 @@ impl<S: Schedule> ClosedLoop<S> {
 
     /// The full record at `(t, x)`, including the truth-based manifold residuals.
     pub fn frame(&self, t: f64, x: &[f64; N_CLOSED]) -> Frame {
+        self.frame_with(t, x, None)
+    }
+
+    /// [`Self::frame`], writing the state derivative into `dx` when given.
+    fn frame_with(&self, t: f64, x: &[f64; N_CLOSED], dx: Option<&mut [f64; N_CLOSED]>) -> Frame {
         let (ps, eval, sched, meas) = self.plant_part(t, x);
-        let control = self
-            .controller
-            .evaluate(&meas, &sched.commands, &x[N_PLANT..], None);
+        let control = match dx {
+            Some(dx) => {
+                eval.dx.write_to(&mut dx[..N_PLANT]);
+                self.controller.evaluate(
+                    &meas,
+                    &sched.commands,
+                    &x[N_PLANT..],
+                    Some(&mut dx[N_PLANT..]),
+                )
+            }
+            None => self
+                .controller
+                .evaluate(&meas, &sched.commands, &x[N_PLANT..], None),
+        };
         let mf = &control.model;
         let eta = SVector::<f64, 5>::from_column_slice(&ps.eta);
         let eta_tilde = control.eta_hat_used - eta;
@@ -166,6 +182,8 @@ impl<S: Schedule> ClosedLoop<S> {
 }
 
 impl<S: Schedule> System<N_CLOSED> for ClosedLoop<S> {
+    type Output = Frame;
+
     fn state_names(&self) -> [&'static str; N_CLOSED] {
         let mut names = [""; N_CLOSED];
         names[..N_PLANT].copy_from_slice(&STATE_NAMES);
@@ -182,6 +200,10 @@ impl<S: Schedule> System<N_CLOSED> for ClosedLoop<S> {
             &x[N_PLANT..],
             Some(&mut dx[N_PLANT..]),
         );
+    }
+
+    fn evaluate(&self, t: f64, x: &[f64; N_CLOSED], dx: &mut [f64; N_CLOSED]) -> Frame {
+        self.frame_with(t, x, Some(dx))
     }
 
     fn post_step(&self, x: &mut [f64; N_CLOSED]) {

@@ -1,7 +1,7 @@
 //! The plant alone as a [`System`]: inputs given as a function of time (open loop).
 
 use super::system::System;
-use crate::model::plant::{idx, Plant, PlantInput, PlantState, N_PLANT, STATE_NAMES};
+use crate::model::plant::{idx, Plant, PlantEval, PlantInput, PlantState, N_PLANT, STATE_NAMES};
 
 /// The plant driven by a prescribed input schedule.
 pub struct OpenLoop<F: Fn(f64) -> PlantInput> {
@@ -10,6 +10,8 @@ pub struct OpenLoop<F: Fn(f64) -> PlantInput> {
 }
 
 impl<F: Fn(f64) -> PlantInput> System<N_PLANT> for OpenLoop<F> {
+    type Output = PlantEval;
+
     fn state_names(&self) -> [&'static str; N_PLANT] {
         STATE_NAMES
     }
@@ -18,6 +20,13 @@ impl<F: Fn(f64) -> PlantInput> System<N_PLANT> for OpenLoop<F> {
         let s = PlantState::from_slice(x);
         let d = self.plant.derivative(&s, &(self.input)(t));
         d.write_to(dx);
+    }
+
+    fn evaluate(&self, t: f64, x: &[f64; N_PLANT], dx: &mut [f64; N_PLANT]) -> PlantEval {
+        let s = PlantState::from_slice(x);
+        let e = self.plant.evaluate(&s, &(self.input)(t));
+        e.dx.write_to(dx);
+        e
     }
 
     fn post_step(&self, x: &mut [f64; N_PLANT]) {

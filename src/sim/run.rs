@@ -3,7 +3,7 @@
 //! detection that stops the run with a typed reason.
 
 use super::divergence::{Divergence, Envelope};
-use super::rk4::rk4_step;
+use super::rk4::rk4_step_with_output;
 use super::system::System;
 
 /// How a run ended.
@@ -18,25 +18,34 @@ pub struct RunOutcome {
 }
 
 /// Integrate `sys` from `x` (in place) for `n_steps` steps of `h`. The observer sees every
-/// sample `(k, t_k, x_k)` for k = 0..=n_steps (N + 1 samples, MODEL.md §9) before the step from
-/// it is taken. With an envelope, each sample is checked first and a divergence stops the run
-/// after the offending sample was observed.
+/// sample `(k, t_k, x_k, output_k)` for k = 0..=n_steps (N + 1 samples, MODEL.md §9) before the
+/// step from it is taken; the output comes from the step's own first stage. With an envelope,
+/// each sample is checked first and a divergence stops the run after the offending sample was
+/// observed.
 pub fn simulate<S, const N: usize>(
     sys: &S,
     x: &mut [f64; N],
     h: f64,
     n_steps: usize,
     envelope: Option<&Envelope>,
-    mut observer: impl FnMut(usize, f64, &[f64; N]),
+    mut observer: impl FnMut(usize, f64, &[f64; N], &S::Output),
 ) -> RunOutcome
 where
     S: System<N>,
 {
     for k in 0..=n_steps {
         let t = k as f64 * h;
-        observer(k, t, x);
+        let snapshot = *x;
+        let output = if k < n_steps {
+            rk4_step_with_output(sys, t, x, h)
+        } else {
+            let mut dx = [0.0; N];
+            sys.evaluate(t, x, &mut dx)
+        };
+        observer(k, t, &snapshot, &output);
         if let Some(env) = envelope {
-            if let Some(reason) = env.check(x) {
+            if let Some(reason) = env.check(&snapshot) {
+                *x = snapshot;
                 return RunOutcome {
                     steps: k,
                     t_end_s: t,
@@ -44,10 +53,6 @@ where
                 };
             }
         }
-        if k == n_steps {
-            break;
-        }
-        rk4_step(sys, t, x, h);
     }
     RunOutcome {
         steps: n_steps,

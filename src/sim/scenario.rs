@@ -29,7 +29,10 @@ pub const BUILTIN_SCENARIOS: [(&str, &str); 8] = [
     ("herbst-case1", include_str!("scenarios/herbst-case1.toml")),
     ("herbst-case2", include_str!("scenarios/herbst-case2.toml")),
     ("herbst-case3", include_str!("scenarios/herbst-case3.toml")),
-    ("herbst-saturation", include_str!("scenarios/herbst-saturation.toml")),
+    (
+        "herbst-saturation",
+        include_str!("scenarios/herbst-saturation.toml"),
+    ),
 ];
 
 /// Initial condition: level trim (MODEL.md §6).
@@ -201,12 +204,21 @@ fn resolve_table(
         toml::Value::String(s) => s,
         other => {
             return Err(Validator::new(file)
-                .error("base", other, "must be a built-in scenario name or a file path")
+                .error(
+                    "base",
+                    other,
+                    "must be a built-in scenario name or a file path",
+                )
                 .into())
         }
     };
     let mut merged = if let Some(t) = builtin_text(&base_name) {
-        resolve_table(&format!("<built-in scenario {base_name}>"), t, None, depth + 1)?
+        resolve_table(
+            &format!("<built-in scenario {base_name}>"),
+            t,
+            None,
+            depth + 1,
+        )?
     } else {
         let path = match dir {
             Some(d) => d.join(&base_name),
@@ -222,17 +234,19 @@ fn resolve_table(
             file: path.display().to_string(),
             message: e.to_string(),
         })?;
-        resolve_table(&path.display().to_string(), &ptext, path.parent(), depth + 1)?
+        resolve_table(
+            &path.display().to_string(),
+            &ptext,
+            path.parent(),
+            depth + 1,
+        )?
     };
     merge(&mut merged, table);
     Ok(merged)
 }
 
 /// Apply `path=value` overrides (`controller.a2=[6.3, 6.3, 6.3]`); the value is TOML.
-pub fn apply_overrides(
-    table: &mut toml::Table,
-    overrides: &[String],
-) -> Result<(), ConfigError> {
+pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<(), ConfigError> {
     for o in overrides {
         let file = "--set";
         let Some((path, value)) = o.split_once('=') else {
@@ -241,9 +255,8 @@ pub fn apply_overrides(
         let path = path.trim();
         let value: toml::Value = {
             let doc = format!("v = {}", value.trim());
-            let t: toml::Table = crate::config::parse_toml(file, &doc).map_err(|_| {
-                Validator::new(file).error(path, value, "value is not valid TOML")
-            })?;
+            let t: toml::Table = crate::config::parse_toml(file, &doc)
+                .map_err(|_| Validator::new(file).error(path, value, "value is not valid TOML"))?;
             t.get("v").cloned().unwrap_or(toml::Value::Boolean(false))
         };
         let mut keys: Vec<&str> = path.split('.').collect();
@@ -257,7 +270,13 @@ pub fn apply_overrides(
                 .or_insert_with(|| toml::Value::Table(toml::Table::new()));
             cur = match entry {
                 toml::Value::Table(t) => t,
-                _ => return Err(Validator::new(file).error(path, value, "path runs through a non-table value")),
+                _ => {
+                    return Err(Validator::new(file).error(
+                        path,
+                        value,
+                        "path runs through a non-table value",
+                    ))
+                }
             };
         }
         cur.insert(last.to_string(), value);
@@ -476,10 +495,18 @@ fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigErr
         p.validate_no_step_during_transition(&v, field)?;
         let (min, max) = p.value_range();
         if min < lo {
-            return Err(v.error(field, min, &format!("command leaves the envelope [{lo}, {hi}]")));
+            return Err(v.error(
+                field,
+                min,
+                &format!("command leaves the envelope [{lo}, {hi}]"),
+            ));
         }
         if max > hi {
-            return Err(v.error(field, max, &format!("command leaves the envelope [{lo}, {hi}]")));
+            return Err(v.error(
+                field,
+                max,
+                &format!("command leaves the envelope [{lo}, {hi}]"),
+            ));
         }
     }
     if s.thrust.knots.is_empty() {
@@ -511,7 +538,11 @@ fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigErr
     v.finite("envelope.alpha_min_deg", e.alpha_min_deg)?;
     v.finite("envelope.alpha_max_deg", e.alpha_max_deg)?;
     if e.alpha_max_deg <= e.alpha_min_deg {
-        return Err(v.error("envelope.alpha_max_deg", e.alpha_max_deg, "must be > envelope.alpha_min_deg"));
+        return Err(v.error(
+            "envelope.alpha_max_deg",
+            e.alpha_max_deg,
+            "must be > envelope.alpha_min_deg",
+        ));
     }
     v.positive("envelope.beta_max_deg", e.beta_max_deg)?;
     v.non_negative("envelope.vt_min_m_s", e.vt_min_m_s)?;
