@@ -165,7 +165,7 @@ fn assert_within_limits(what: &str, f: &LimitedCommandFilter, ex: &Extremes) {
             "{what}: channel {i}: max |u_c_dot| = {:.15e} exceeds R = {r:.15e}",
             ex.max_ucd[i]
         );
-        let bound = m + f.overshoot_rad(i) * (1.0 + 1e-4) + 1e-9;
+        let bound = m + f.overshoots_rad()[i] * (1.0 + 1e-4) + 1e-9;
         assert!(
             ex.max_uc[i] <= bound,
             "{what}: channel {i}: max |u_c| = {:.12e} exceeds M + overshoot = {bound:.12e}",
@@ -195,7 +195,7 @@ fn large_steps_respect_rate_limit_and_overshoot_bound() {
             assert_rel(
                 &format!("step {from}→{to} overshoot channel {i}"),
                 over,
-                f.overshoot_rad(i),
+                f.overshoots_rad()[i],
                 2e-3,
                 0.0,
             );
@@ -207,8 +207,7 @@ fn large_steps_respect_rate_limit_and_overshoot_bound() {
 fn overshoot_is_small_compared_with_the_limit() {
     // Documented size for Table 1: below 0.13° (dr at 120°/s) and below 0.6 % of M.
     let f = table1_filter();
-    for i in 0..N_ACT {
-        let o = f.overshoot_rad(i);
+    for (i, o) in f.overshoots_rad().into_iter().enumerate() {
         assert!(o.to_degrees() < 0.15, "channel {i}: {}°", o.to_degrees());
         assert!(o < 0.006 * f.mag_limit_rad[i], "channel {i}");
     }

@@ -19,7 +19,7 @@
 //! start (also after an RK4 step, whose update is a non-negative combination of the start value
 //! and the stage targets for `2 zeta wn h` well inside the stability region). `u_c` itself is
 //! only driven toward `S_M(u_d)`; with `zeta < 1` it overshoots that target slightly after a
-//! rate-limited approach ([`LimitedCommandFilter::overshoot_rad`]), so `|u_c|` may exceed `M` by
+//! rate-limited approach ([`LimitedCommandFilter::overshoots_rad`]), so `|u_c|` may exceed `M` by
 //! that amount. The actuator applies its own `S_M` to `u_c` (§1), which keeps `|delta| ≤ M`.
 
 use crate::config::{ConfigError, Validator};
@@ -171,19 +171,6 @@ impl LimitedCommandFilter {
         at_rest_n(delta0_rad)
     }
 
-    /// Acceleration of channel `i` (eq. (29)). `i` must be < 7.
-    #[inline]
-    pub fn acceleration(&self, i: usize, u_c: f64, u_c_dot: f64, u_d: f64) -> f64 {
-        limited_acceleration(
-            &self.dynamics,
-            self.mag_limit_rad[i],
-            self.rate_limit_rad_s[i],
-            u_c,
-            u_c_dot,
-            u_d,
-        )
-    }
-
     /// State derivative `(u_c_dot, u_c_ddot)` of all seven channels driven by the nominal
     /// control `u_d` [rad] (eq. (29)).
     #[inline]
@@ -195,12 +182,19 @@ impl LimitedCommandFilter {
     ) -> ([f64; N_ACT], [f64; N_ACT]) {
         let mut u_c_ddot = [0.0; N_ACT];
         for i in 0..N_ACT {
-            u_c_ddot[i] = self.acceleration(i, u_c[i], u_c_dot[i], u_d[i]);
+            u_c_ddot[i] = limited_acceleration(
+                &self.dynamics,
+                self.mag_limit_rad[i],
+                self.rate_limit_rad_s[i],
+                u_c[i],
+                u_c_dot[i],
+                u_d[i],
+            );
         }
         (*u_c_dot, u_c_ddot)
     }
 
-    /// How far `u_c` of channel `i` overshoots its magnitude-limited target after a
+    /// How far `u_c` of each channel overshoots its magnitude-limited target after a
     /// rate-limited approach [rad]: the largest overshoot of (29) (a step to or beyond the
     /// limit; the tests show no step or sinusoid exceeds it).
     ///
@@ -210,8 +204,9 @@ impl LimitedCommandFilter {
     /// `wd = wn sqrt(1 − zeta²)`, `b = (zeta wn − k)/wd`, has its first minimum
     /// `−e0 sqrt(1 + b²) sqrt(1 − zeta²) e^(−zeta wn t*)` at `wd t* = pi − atan(zeta wn/wd) + atan b`.
     /// For `zeta = 0.8`: `0.022353 · R/k` (1.66e-3 rad for R = 80°/s). Zero for `zeta ≥ 1`.
-    pub fn overshoot_rad(&self, i: usize) -> f64 {
-        overshoot_after_rate_limit(&self.dynamics, self.rate_limit_rad_s[i])
+    pub fn overshoots_rad(&self) -> [f64; N_ACT] {
+        self.rate_limit_rad_s
+            .map(|r| overshoot_after_rate_limit(&self.dynamics, r))
     }
 
     /// Validate parameters and limits; `field` names this filter in the caller's document.
@@ -232,7 +227,7 @@ impl LimitedCommandFilter {
 }
 
 /// Overshoot of `u_c` beyond a held target after a rate-limited approach at rate `rate_limit`
-/// (see [`LimitedCommandFilter::overshoot_rad`]); 0 for `zeta ≥ 1` (no oscillatory mode, and the
+/// (see [`LimitedCommandFilter::overshoots_rad`]); 0 for `zeta ≥ 1` (no oscillatory mode, and the
 /// entry velocity `k e0` is below the slow mode's `e0 wn/(zeta + sqrt(zeta² − 1))`).
 pub fn overshoot_after_rate_limit(filter: &SecondOrderFilter, rate_limit: f64) -> f64 {
     let (zeta, wn) = (filter.zeta, filter.wn_rad_s);
@@ -257,9 +252,14 @@ mod tests {
     fn limited_filter_equals_linear_filter_inside_the_limits() {
         let f = LimitedCommandFilter::new([1.0; N_ACT], [100.0; N_ACT]);
         let lin = SecondOrderFilter::COMMAND;
-        for (u_c, u_c_dot, u_d) in [(0.1, 0.2, 0.15), (-0.3, 1.0, -0.2), (0.0, 0.0, 0.01)] {
-            let a = f.acceleration(0, u_c, u_c_dot, u_d);
-            let b = lin.acceleration(u_c, u_c_dot, u_d);
+        let u_c = [0.1, -0.3, 0.0, 0.2, 0.5, -0.5, 0.0];
+        let u_c_dot = [0.2, 1.0, 0.0, -1.0, 0.3, 0.0, 2.0];
+        let u_d = [0.15, -0.2, 0.01, 0.25, 0.45, -0.4, 0.1];
+        let (d, dd) = f.derivative(&u_c, &u_c_dot, &u_d);
+        let (dl, ddl) = lin.derivative_n(&u_c, &u_c_dot, &u_d);
+        assert_eq!(d, dl);
+        for i in 0..N_ACT {
+            let (a, b) = (dd[i], ddl[i]);
             assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{a} vs {b}");
         }
     }
@@ -267,13 +267,19 @@ mod tests {
     #[test]
     fn limits_act_on_target_and_rate() {
         let (m, r) = (0.2, 1.0);
-        let f = LimitedCommandFilter::new([m; N_ACT], [r; N_ACT]);
+        let f = SecondOrderFilter::COMMAND;
         let two_zeta_wn = 2.0 * 0.8 * 30.0;
         // A huge demand is clipped first to M, then the rate target to R.
-        assert_eq!(f.acceleration(3, 0.0, 0.0, 10.0), two_zeta_wn * r);
-        assert_eq!(f.acceleration(3, 0.0, 0.0, -10.0), -two_zeta_wn * r);
+        assert_eq!(
+            limited_acceleration(&f, m, r, 0.0, 0.0, 10.0),
+            two_zeta_wn * r
+        );
+        assert_eq!(
+            limited_acceleration(&f, m, r, 0.0, 0.0, -10.0),
+            -two_zeta_wn * r
+        );
         // At the limit with the demand beyond it there is no further pull.
-        assert_eq!(f.acceleration(3, m, 0.0, 10.0), 0.0);
+        assert_eq!(limited_acceleration(&f, m, r, m, 0.0, 10.0), 0.0);
     }
 
     #[test]
