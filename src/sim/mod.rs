@@ -9,6 +9,7 @@ pub mod open_loop;
 pub mod profile;
 pub mod rk4;
 pub mod run;
+pub mod runner;
 pub mod scenario;
 pub mod system;
 

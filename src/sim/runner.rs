@@ -1,0 +1,131 @@
+//! Running a scenario: the integrator loop with the metric accumulators and any number of sinks
+//! observing each frame (MODEL.md §7, §9). Sinks never feed back into the simulation.
+
+use super::closed_loop::Frame;
+use super::divergence::Divergence;
+use super::run::simulate;
+use super::scenario::{Scenario, ScenarioError};
+use crate::metrics::{MetricReport, MetricSample, Metrics, MomentEffectiveness};
+use crate::model::airframe::Airframe;
+use serde::Serialize;
+use std::time::Instant;
+
+/// An observer of frames (telemetry writers, trace recorders, event detectors).
+pub trait Sink {
+    fn observe(&mut self, frame: &Frame);
+}
+
+impl<F: FnMut(&Frame)> Sink for F {
+    fn observe(&mut self, frame: &Frame) {
+        self(frame)
+    }
+}
+
+/// The outcome of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunResult {
+    pub scenario: String,
+    /// `"ok"`, or `"diverged at t = … s: reason"`.
+    pub status: String,
+    /// The structured divergence, if any.
+    pub divergence: Option<Divergence>,
+    pub metrics: MetricReport,
+    /// Completed RK4 steps.
+    pub steps: usize,
+    /// Wall-clock time of the integration loop [s].
+    pub wall_s: f64,
+}
+
+impl RunResult {
+    pub fn is_ok(&self) -> bool {
+        self.divergence.is_none()
+    }
+}
+
+/// The metric inputs of one frame (MODEL.md §9).
+pub fn metric_sample(frame: &Frame, af: &Airframe) -> MetricSample {
+    let c = &frame.control;
+    let x = &frame.plant_state;
+    let eff = MomentEffectiveness::new(
+        af,
+        frame.plant.qs_n,
+        frame.scheduled.thrust_n,
+        &frame.plant.control,
+    );
+    MetricSample {
+        t_s: frame.t_s,
+        alpha_rad: x.alpha,
+        beta_rad: x.beta,
+        ps_rad_s: frame.plant.omega_s[0],
+        alpha_r_rad: c.sigma_r[0],
+        beta_r_rad: c.sigma_r[1],
+        ps_r_rad_s: c.ps_r,
+        p_rad_s: x.p,
+        q_rad_s: x.q,
+        r_rad_s: x.r,
+        moment_uc_nm: eff.moments(&c.u_c),
+        moment_ud_nm: eff.moments(&c.u_d),
+        delta_rad: x.delta,
+        delta_dot_rad_s: frame.plant.dx.delta,
+        u_d_rad: c.u_d,
+        r_w1_rad_s: frame.manifold.r_w1,
+        r_w2_rad_s2: frame.manifold.r_w2,
+        r_d1_rad_s: frame.manifold.r_d1,
+        r_d2_rad_s2: frame.manifold.r_d2,
+        chi_rad: frame.plant.chi,
+        vt_m_s: x.vt,
+        qbar_pa: frame.plant.qbar,
+    }
+}
+
+/// Build and run a scenario to its end (or to divergence), streaming every frame to the metric
+/// accumulators and the sinks.
+pub fn run_scenario(
+    scenario: &Scenario,
+    sinks: &mut [&mut dyn Sink],
+) -> Result<RunResult, ScenarioError> {
+    let built = scenario.build()?;
+    let af = &scenario.airframe;
+    let mut metrics = Metrics::from_airframe(built.step_s, af).map_err(|e| {
+        crate::config::Validator::new(&scenario.source).error(
+            "step_s",
+            built.step_s,
+            &e.to_string(),
+        )
+    })?;
+    let mut x = built.x0;
+    let start = Instant::now();
+    let outcome = simulate(
+        &built.closed_loop,
+        &mut x,
+        built.step_s,
+        built.n_steps,
+        Some(&built.envelope),
+        |_, _, _, frame| {
+            // A non-finite sample is the divergence itself; the run stops at it and reports it.
+            let _ = metrics.push(&metric_sample(frame, af));
+            for s in sinks.iter_mut() {
+                s.observe(frame);
+            }
+        },
+    );
+    let wall_s = start.elapsed().as_secs_f64();
+    let report = metrics.finish().map_err(|e| {
+        crate::config::Validator::new(&scenario.source).error(
+            "duration_s",
+            scenario.spec.duration_s,
+            &e.to_string(),
+        )
+    })?;
+    Ok(RunResult {
+        scenario: scenario.spec.name.clone(),
+        status: outcome
+            .divergence
+            .as_ref()
+            .map_or_else(|| String::from("ok"), |d| d.to_string()),
+        divergence: outcome.divergence,
+        metrics: report,
+        steps: outcome.steps,
+        wall_s,
+    })
+}
