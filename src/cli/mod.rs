@@ -2,6 +2,7 @@
 //! call that tests reach directly.
 
 mod demo;
+mod run;
 mod trim;
 
 use clap::{Parser, Subcommand};
@@ -26,12 +27,24 @@ pub enum Command {
     },
     /// Trim, then fly the plant open loop with an elevator doublet and print the response.
     Demo(demo::DemoArgs),
+    /// List the built-in scenarios.
+    List,
+    /// Run one scenario and print its metrics.
+    Run(run::RunArgs),
 }
 
 #[derive(Debug, Subcommand)]
 pub enum ShowWhat {
     /// The built-in airframe TOML (copy it, edit it, pass it with --airframe).
     Airframe,
+    /// A scenario, fully resolved (base merged, overrides applied).
+    Scenario {
+        /// Built-in name or file.
+        name: String,
+        /// Overrides as for `run --set`.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        overrides: Vec<String>,
+    },
 }
 
 /// Run the parsed command; `Ok(code)` is the process exit code.
@@ -44,7 +57,12 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
             print!("{}", flightbench::model::airframe::BUILTIN_AIRFRAME_TOML);
             Ok(0)
         }
+        Command::Show {
+            what: ShowWhat::Scenario { name, overrides },
+        } => run::show_scenario(&name, &overrides),
         Command::Demo(args) => demo::run(&args),
+        Command::List => run::list(),
+        Command::Run(args) => run::run(&args),
     }
 }
 

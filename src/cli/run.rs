@@ -1,0 +1,104 @@
+//! `flightbench run` and `flightbench list`.
+
+use flightbench::metrics::MetricReport;
+use flightbench::sim::runner::{run_scenario, RunResult};
+use flightbench::sim::scenario::Scenario;
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Built-in scenario name (see `flightbench list`) or scenario TOML file.
+    pub scenario: String,
+    /// Override a scenario value, e.g. `--set controller.a2=[6.3,6.3,6.3]` (TOML value syntax;
+    /// repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub overrides: Vec<String>,
+    /// Print one JSON object (`scenario`, `status`, `metrics`, `wall_s`) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn list() -> anyhow::Result<i32> {
+    for name in Scenario::builtin_names() {
+        let sc = Scenario::load(name, &[])?;
+        println!("{name:<18} {}", sc.spec.description);
+    }
+    Ok(0)
+}
+
+pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
+    let sc = Scenario::load(name, overrides)?;
+    print!("{}", sc.resolved_toml);
+    Ok(0)
+}
+
+pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
+    let sc = Scenario::load(&args.scenario, &args.overrides)?;
+    let result = run_scenario(&sc, &mut [])?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&json_view(&result))?);
+    } else {
+        print_table(&result);
+    }
+    Ok(if result.is_ok() { 0 } else { 1 })
+}
+
+/// The JSON contract of `run --json`: `scenario`, `status`, `metrics`, `wall_s` (+ details).
+pub fn json_view(r: &RunResult) -> serde_json::Value {
+    serde_json::json!({
+        "scenario": r.scenario,
+        "status": r.status,
+        "divergence": r.divergence,
+        "metrics": r.metrics,
+        "steps": r.steps,
+        "wall_s": r.wall_s,
+    })
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| String::from("never"), |t| format!("{t:.3}"))
+}
+
+pub fn print_table(r: &RunResult) {
+    let m: &MetricReport = &r.metrics;
+    println!("scenario {}  status {}", r.scenario, r.status);
+    println!(
+        "  rmse_deg               {:>10.4}   (alpha {:.4} deg, beta {:.4} deg, ps {:.4} deg/s)",
+        m.rmse_deg, m.rmse_alpha_deg, m.rmse_beta_deg, m.rmse_ps_dps
+    );
+    println!(
+        "  max_error_deg          {:>10.4}   (max alpha error {:.4} deg)",
+        m.max_error_deg, m.max_alpha_error_deg
+    );
+    println!(
+        "  ec_j                   {:>10.1}   (with u_d: {:.1})",
+        m.ec_j, m.ec_ud_j
+    );
+    println!(
+        "  max |de|, |dz|, |dy|   {:>7.3} {:>7.3} {:>7.3} deg",
+        m.max_de_deg, m.max_dz_deg, m.max_dy_deg
+    );
+    println!(
+        "  manifold_time_s        {:>10}   (W1 {}, W2 {}, D1 {}, D2 {})",
+        opt(m.manifold_time_s),
+        opt(m.manifold_time_w1_s),
+        opt(m.manifold_time_w2_s),
+        opt(m.manifold_time_d1_s),
+        opt(m.manifold_time_d2_s)
+    );
+    println!(
+        "  track change {:.1} deg, max alpha {:.2} deg, Vt {:.1}–{:.1} m/s, max Qbar {:.0} Pa",
+        m.track_change_deg, m.max_alpha_deg, m.min_vt_m_s, m.max_vt_m_s, m.max_qbar_pa
+    );
+    println!("  actuator  mag_sat  rate_sat  episodes  longest_s  max_cmd_gap_deg");
+    for (name, a) in m.actuators.entries() {
+        println!(
+            "  {name:<8} {:>8.4} {:>9.4} {:>9} {:>10.3} {:>16.3}",
+            a.mag_sat_fraction,
+            a.rate_sat_fraction,
+            a.sat_episodes,
+            a.longest_sat_s,
+            a.max_cmd_gap_deg
+        );
+    }
+    println!("  {} steps in {:.1} ms wall", r.steps, r.wall_s * 1e3);
+}
