@@ -18,3 +18,4 @@ pub mod control;
 pub mod metrics;
 pub mod model;
 pub mod sim;
+pub mod telemetry;

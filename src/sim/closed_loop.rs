@@ -66,6 +66,8 @@ pub struct Frame {
     pub scheduled: Scheduled,
     pub control: ControllerSignals,
     pub manifold: Manifold,
+    /// The closed-loop state vector at `t_s` (plant, then controller, MODEL.md §7).
+    pub state: [f64; N_CLOSED],
 }
 
 /// Plant + controller + schedule as one [`System`].
@@ -177,6 +179,7 @@ impl<S: Schedule> ClosedLoop<S> {
                 r_d1: d1t.norm(),
                 r_d2: d2t.norm(),
             },
+            state: *x,
         }
     }
 }

@@ -16,5 +16,5 @@ pub mod system;
 pub use divergence::{Divergence, DivergenceReason, Envelope};
 pub use open_loop::OpenLoop;
 pub use rk4::{rk4_step, DEFAULT_STEP_S};
-pub use run::{simulate, steps_for, RunOutcome};
+pub use run::{simulate, simulate_until, steps_for, RunOutcome};
 pub use system::System;

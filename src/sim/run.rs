@@ -15,6 +15,8 @@ pub struct RunOutcome {
     pub t_end_s: f64,
     /// `Some` when the run left the envelope (the last sample is the offending one).
     pub divergence: Option<Divergence>,
+    /// `true` when the run was stopped on request before its end ([`simulate_until`]).
+    pub interrupted: bool,
 }
 
 /// Integrate `sys` from `x` (in place) for `n_steps` steps of `h`. The observer sees every
@@ -28,12 +30,37 @@ pub fn simulate<S, const N: usize>(
     h: f64,
     n_steps: usize,
     envelope: Option<&Envelope>,
+    observer: impl FnMut(usize, f64, &[f64; N], &S::Output),
+) -> RunOutcome
+where
+    S: System<N>,
+{
+    simulate_until(sys, x, h, n_steps, envelope, || false, observer)
+}
+
+/// [`simulate`], asking `stop` before each sample: when it answers `true` the run ends there
+/// (after the last observed sample) with [`RunOutcome::interrupted`] set.
+pub fn simulate_until<S, const N: usize>(
+    sys: &S,
+    x: &mut [f64; N],
+    h: f64,
+    n_steps: usize,
+    envelope: Option<&Envelope>,
+    mut stop: impl FnMut() -> bool,
     mut observer: impl FnMut(usize, f64, &[f64; N], &S::Output),
 ) -> RunOutcome
 where
     S: System<N>,
 {
     for k in 0..=n_steps {
+        if k > 0 && stop() {
+            return RunOutcome {
+                steps: k - 1,
+                t_end_s: (k - 1) as f64 * h,
+                divergence: None,
+                interrupted: true,
+            };
+        }
         let t = k as f64 * h;
         let snapshot = *x;
         let output = if k < n_steps {
@@ -50,6 +77,7 @@ where
                     steps: k,
                     t_end_s: t,
                     divergence: Some(Divergence { reason, t_s: t }),
+                    interrupted: false,
                 };
             }
         }
@@ -58,6 +86,7 @@ where
         steps: n_steps,
         t_end_s: n_steps as f64 * h,
         divergence: None,
+        interrupted: false,
     }
 }
 

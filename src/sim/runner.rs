@@ -3,11 +3,12 @@
 
 use super::closed_loop::Frame;
 use super::divergence::Divergence;
-use super::run::simulate;
+use super::run::simulate_until;
 use super::scenario::{Scenario, ScenarioError};
 use crate::metrics::{MetricReport, MetricSample, Metrics, MomentEffectiveness};
 use crate::model::airframe::Airframe;
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// An observer of frames (telemetry writers, trace recorders, event detectors).
@@ -29,6 +30,8 @@ pub struct RunResult {
     pub status: String,
     /// The structured divergence, if any.
     pub divergence: Option<Divergence>,
+    /// The run was stopped on request (e.g. Ctrl-C) before its end.
+    pub interrupted: bool,
     pub metrics: MetricReport,
     /// Completed RK4 steps.
     pub steps: usize,
@@ -38,7 +41,7 @@ pub struct RunResult {
 
 impl RunResult {
     pub fn is_ok(&self) -> bool {
-        self.divergence.is_none()
+        self.divergence.is_none() && !self.interrupted
     }
 }
 
@@ -84,6 +87,16 @@ pub fn run_scenario(
     scenario: &Scenario,
     sinks: &mut [&mut dyn Sink],
 ) -> Result<RunResult, ScenarioError> {
+    run_scenario_until(scenario, sinks, None)
+}
+
+/// [`run_scenario`] that also ends, as an interrupted run, once `stop` is set (checked before
+/// every sample; a signal handler may set it).
+pub fn run_scenario_until(
+    scenario: &Scenario,
+    sinks: &mut [&mut dyn Sink],
+    stop: Option<&AtomicBool>,
+) -> Result<RunResult, ScenarioError> {
     let built = scenario.build()?;
     let af = &scenario.airframe;
     let mut metrics = Metrics::from_airframe(built.step_s, af).map_err(|e| {
@@ -95,12 +108,13 @@ pub fn run_scenario(
     })?;
     let mut x = built.x0;
     let start = Instant::now();
-    let outcome = simulate(
+    let outcome = simulate_until(
         &built.closed_loop,
         &mut x,
         built.step_s,
         built.n_steps,
         Some(&built.envelope),
+        || stop.is_some_and(|s| s.load(Ordering::Relaxed)),
         |_, _, _, frame| {
             // A non-finite sample is the divergence itself; the run stops at it and reports it.
             let _ = metrics.push(&metric_sample(frame, af));
@@ -119,11 +133,13 @@ pub fn run_scenario(
     })?;
     Ok(RunResult {
         scenario: scenario.spec.name.clone(),
-        status: outcome
-            .divergence
-            .as_ref()
-            .map_or_else(|| String::from("ok"), |d| d.to_string()),
+        status: match (&outcome.divergence, outcome.interrupted) {
+            (Some(d), _) => d.to_string(),
+            (None, true) => format!("interrupted at t = {:.3} s", outcome.t_end_s),
+            (None, false) => String::from("ok"),
+        },
         divergence: outcome.divergence,
+        interrupted: outcome.interrupted,
         metrics: report,
         steps: outcome.steps,
         wall_s,

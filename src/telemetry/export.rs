@@ -1,0 +1,226 @@
+//! Message paths (Foxglove's syntax, `/topic.field[index].field`) and CSV export.
+//!
+//! A path names one numeric value of one topic's messages: `/plant/state.alpha_deg`,
+//! `/control/estimator.theta2_hat[1]`, `/plant/actuators.de.position_deg`. Paths are resolved
+//! against the schemas embedded in the file, so an unknown field is an error that lists the
+//! fields that do exist there.
+
+use super::error::TelemetryError;
+use super::read::McapFile;
+use prost_reflect::{DynamicMessage, FieldDescriptor, Kind, MessageDescriptor, ReflectMessage, Value};
+use std::collections::BTreeMap;
+use std::io::Write;
+
+/// One step of a path: a field, optionally indexed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Segment {
+    pub field: String,
+    pub index: Option<usize>,
+}
+
+/// A parsed message path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MessagePath {
+    pub text: String,
+    pub topic: String,
+    pub segments: Vec<Segment>,
+}
+
+fn bad(path: &str, reason: &str) -> TelemetryError {
+    TelemetryError::BadPath {
+        path: path.to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+impl MessagePath {
+    /// Parse `/topic.field[index].field…` (the topic is everything before the first `.`).
+    pub fn parse(text: &str) -> Result<Self, TelemetryError> {
+        let text = text.trim();
+        if !text.starts_with('/') {
+            return Err(bad(text, "a path starts with the topic, e.g. `/plant/state`"));
+        }
+        let (topic, rest) = text
+            .split_once('.')
+            .ok_or_else(|| bad(text, "no field after the topic"))?;
+        let mut segments = Vec::new();
+        for part in rest.split('.') {
+            let (field, index) = match part.split_once('[') {
+                None => (part, None),
+                Some((f, idx)) => {
+                    let idx = idx
+                        .strip_suffix(']')
+                        .ok_or_else(|| bad(text, "an index is written `[n]`"))?;
+                    let i = idx
+                        .parse::<usize>()
+                        .map_err(|_| bad(text, "an index is a non-negative integer"))?;
+                    (f, Some(i))
+                }
+            };
+            if field.is_empty()
+                || !field
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
+            {
+                return Err(bad(text, "field names are letters, digits and `_`"));
+            }
+            segments.push(Segment {
+                field: field.to_string(),
+                index,
+            });
+        }
+        Ok(Self {
+            text: text.to_string(),
+            topic: topic.to_string(),
+            segments,
+        })
+    }
+}
+
+fn field_list(desc: &MessageDescriptor) -> String {
+    let mut names: Vec<String> = desc.fields().map(|f| f.name().to_string()).collect();
+    names.sort();
+    names.join(", ")
+}
+
+/// Check `path` against `desc` (the topic's embedded schema): every field exists, repeated
+/// fields are indexed, the leaf is numeric or boolean.
+pub fn check_path(path: &MessagePath, desc: &MessageDescriptor) -> Result<(), TelemetryError> {
+    let mut d = desc.clone();
+    let n = path.segments.len();
+    for (k, seg) in path.segments.iter().enumerate() {
+        let field = d.get_field_by_name(&seg.field).ok_or_else(|| TelemetryError::UnknownField {
+            path: path.text.clone(),
+            field: seg.field.clone(),
+            message: d.full_name().to_string(),
+            available: field_list(&d),
+        })?;
+        let leaf = k + 1 == n;
+        if field.is_list() && seg.index.is_none() {
+            return Err(TelemetryError::NotNumeric {
+                path: path.text.clone(),
+                reason: format!("`{}` is repeated; pick one value, e.g. `{}[0]`", seg.field, seg.field),
+            });
+        }
+        if !field.is_list() && seg.index.is_some() {
+            return Err(TelemetryError::NotNumeric {
+                path: path.text.clone(),
+                reason: format!("`{}` is not repeated and takes no index", seg.field),
+            });
+        }
+        match field.kind() {
+            Kind::Message(m) if leaf => {
+                return Err(TelemetryError::NotNumeric {
+                    path: path.text.clone(),
+                    reason: format!(
+                        "`{}` is a message; choose one of its fields: {}",
+                        seg.field,
+                        field_list(&m)
+                    ),
+                })
+            }
+            Kind::Message(m) => d = m,
+            Kind::String | Kind::Bytes => {
+                return Err(TelemetryError::NotNumeric {
+                    path: path.text.clone(),
+                    reason: format!("`{}` is text, not a number", seg.field),
+                })
+            }
+            _ if !leaf => {
+                return Err(TelemetryError::NotNumeric {
+                    path: path.text.clone(),
+                    reason: format!("`{}` is a number and has no fields", seg.field),
+                })
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn number(v: &Value) -> Option<f64> {
+    Some(match v {
+        Value::F64(x) => *x,
+        Value::F32(x) => f64::from(*x),
+        Value::I32(x) | Value::EnumNumber(x) => f64::from(*x),
+        Value::I64(x) => *x as f64,
+        Value::U32(x) => f64::from(*x),
+        Value::U64(x) => *x as f64,
+        Value::Bool(b) => f64::from(u8::from(*b)),
+        _ => return None,
+    })
+}
+
+/// The value of a checked path in one decoded message; `None` when an index is past the end
+/// or an optional field is absent.
+pub fn value_at(msg: &DynamicMessage, path: &MessagePath) -> Option<f64> {
+    let mut current = msg.clone();
+    let n = path.segments.len();
+    for (k, seg) in path.segments.iter().enumerate() {
+        let field: FieldDescriptor = current.descriptor().get_field_by_name(&seg.field)?;
+        if field.supports_presence() && !current.has_field(&field) && !field.is_list() {
+            if matches!(field.kind(), Kind::Message(_)) || k + 1 == n {
+                return None;
+            }
+        }
+        let value = current.get_field(&field);
+        let value = match (seg.index, value.as_ref()) {
+            (Some(i), Value::List(items)) => items.get(i)?.clone(),
+            (None, v) => v.clone(),
+            _ => return None,
+        };
+        if k + 1 == n {
+            return number(&value);
+        }
+        current = value.as_message()?.clone();
+    }
+    None
+}
+
+/// All `(log_time_ns, value)` of one path, in file order.
+pub fn read_path(file: &McapFile, path: &MessagePath) -> Result<Vec<(u64, Option<f64>)>, TelemetryError> {
+    let channel = file.channel_id(&path.topic).ok_or_else(|| TelemetryError::UnknownTopic {
+        path: path.text.clone(),
+        topic: path.topic.clone(),
+        available: file.topics().join(", "),
+    })?;
+    let desc = file.descriptor(channel)?;
+    check_path(path, &desc)?;
+    file.messages_on(channel)
+        .map(|m| Ok((m.log_time, value_at(&file.decode(&desc, m)?, path))))
+        .collect()
+}
+
+/// Write the chosen paths as CSV: a header `log_time_ns,t_s,<paths…>`, then one row per log
+/// time at which any of the paths' topics has a message (empty cell where a value is absent;
+/// if a topic has several messages at one time, the last one counts). Values are written with
+/// the shortest representation that reads back to the same `f64`.
+pub fn write_csv(file: &McapFile, paths: &[MessagePath], out: &mut dyn Write) -> Result<u64, TelemetryError> {
+    let mut rows: BTreeMap<u64, Vec<Option<f64>>> = BTreeMap::new();
+    for (j, p) in paths.iter().enumerate() {
+        for (t, v) in read_path(file, p)? {
+            let row = rows.entry(t).or_insert_with(|| vec![None; paths.len()]);
+            row[j] = v;
+        }
+    }
+    let io = |e| TelemetryError::io("<csv output>", e);
+    let mut header = String::from("log_time_ns,t_s");
+    for p in paths {
+        header.push(',');
+        header.push_str(&p.text);
+    }
+    writeln!(out, "{header}").map_err(io)?;
+    let mut line = String::new();
+    for (t, values) in &rows {
+        line.clear();
+        line.push_str(&format!("{t},{}", *t as f64 * 1e-9));
+        for v in values {
+            line.push(',');
+            if let Some(v) = v {
+                line.push_str(&format!("{v:?}"));
+            }
+        }
+        writeln!(out, "{line}").map_err(io)?;
+    }
+    Ok(rows.len() as u64)
+}

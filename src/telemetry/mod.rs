@@ -1,0 +1,44 @@
+//! Telemetry: every channel of a run to an MCAP file (protobuf, Foxglove-ready), and reading
+//! such files back (inspection, CSV export, tests).
+//!
+//! * [`topics`] — the channel registry; a message path like `/plant/state.alpha_deg` is the
+//!   one name of a signal everywhere.
+//! * `proto` — the generated protobuf types of `schemas/` (private); [`convert`] — the
+//!   hand-written Frame → message conversions; together the only code that touches wire types.
+//! * [`writer`] — [`McapSink`], a [`crate::sim::runner::Sink`] that writes zstd-chunked,
+//!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
+//!   transforms, a scene, log events).
+//! * [`read`] — CRC-validated, panic-free reading through the `mcap` sans-io reader;
+//!   [`export`] — message paths and CSV.
+//!
+//! ```no_run
+//! use flightbench::sim::runner::run_scenario;
+//! use flightbench::sim::scenario::Scenario;
+//! use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let sc = Scenario::load("herbst-case1", &[])?;
+//! let path = std::path::Path::new("runs/herbst-case1.mcap");
+//! let mut sink = McapSink::create(path, false, &sc, &Provenance::of_scenario(&sc), McapOptions::default())?;
+//! let result = run_scenario(&sc, &mut [&mut sink]);
+//! let end = match &result {
+//!     Ok(r) => RunEnd::of(r),
+//!     Err(e) => RunEnd::Failed(e.to_string()),
+//! };
+//! sink.finish_file(&end, path)?; // always, also after a divergence
+//! let file = flightbench::telemetry::read::read_file(path)?;
+//! assert!(file.statistics.message_count > 0);
+//! # Ok(()) }
+//! ```
+
+pub mod convert;
+pub mod error;
+pub mod export;
+mod proto;
+pub mod provenance;
+pub mod read;
+pub mod topics;
+pub mod writer;
+
+pub use error::TelemetryError;
+pub use provenance::Provenance;
+pub use writer::{McapOptions, McapSink, RunEnd, WriteSummary};

@@ -1,0 +1,495 @@
+//! The MCAP sink: every channel of every frame to a zstd-chunked, fully indexed MCAP file.
+//!
+//! Hot path: messages are refilled in place ([`super::convert`]), encoded into one reused
+//! buffer and written with pre-registered channel ids (`write_to_known_channel`).
+//! A run ends with [`McapSink::finish`], which must be called explicitly — also after a
+//! divergence or an interruption — and reports any error met while logging: the sink writes
+//! a final `foxglove.Log` record saying why the run ended, then the summary and indexes.
+
+use super::convert::{self, StepMessages};
+use super::error::TelemetryError;
+use super::provenance::{Provenance, AIRFRAME_ATTACHMENT, METADATA_NAME, SCENARIO_ATTACHMENT};
+use super::topics::{self, TopicInfo};
+use crate::metrics::{MetricReport, Metrics};
+use crate::model::airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
+use crate::model::plant::Uncertainty;
+use crate::sim::closed_loop::Frame;
+use crate::sim::runner::{metric_sample, RunResult, Sink};
+use crate::sim::scenario::Scenario;
+use foxglove::messages::log::Level;
+use mcap::records::MessageHeader;
+use prost::Message as _;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, Seek, Write};
+use std::path::Path;
+
+/// Writer options. Defaults: zstd chunks of 4 MiB at level 3, single-threaded compression
+/// (campaigns run one simulation per core).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct McapOptions {
+    pub compress: bool,
+    pub compression_level: u32,
+    pub compression_threads: u32,
+    pub chunk_size: u64,
+}
+
+impl Default for McapOptions {
+    fn default() -> Self {
+        Self {
+            compress: true,
+            compression_level: 3,
+            compression_threads: 0,
+            chunk_size: 4 << 20,
+        }
+    }
+}
+
+/// How a run ended, for the final `foxglove.Log` record.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunEnd {
+    Completed,
+    Diverged(String),
+    Interrupted(String),
+    /// The run could not be carried out (the message says why).
+    Failed(String),
+}
+
+impl RunEnd {
+    /// The end of a finished run.
+    pub fn of(result: &RunResult) -> Self {
+        match (&result.divergence, result.interrupted) {
+            (Some(d), _) => Self::Diverged(d.to_string()),
+            (None, true) => Self::Interrupted(result.status.clone()),
+            (None, false) => Self::Completed,
+        }
+    }
+}
+
+/// What a finished file holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WriteSummary {
+    /// Frames logged (integration samples).
+    pub samples: u64,
+    /// Messages per topic, in channel order.
+    pub messages: Vec<(String, u64)>,
+    pub message_count: u64,
+    pub chunk_count: u32,
+}
+
+/// Decimation of the flight path: a point every 20 steps, a scene update every 100 steps.
+const PATH_POINT_EVERY: u64 = 20;
+const PATH_UPDATE_EVERY: u64 = 100;
+
+/// Event state carried between samples (saturation, manifold, surface blend-out).
+#[derive(Debug, Clone, Copy, Default)]
+struct Events {
+    saturated: [bool; N_ACT],
+    saturated_since_s: [f64; N_ACT],
+    on_manifold: bool,
+    blended_out: bool,
+}
+
+/// An MCAP file being written from frames.
+pub struct McapSink<W: Write + Seek> {
+    writer: Option<mcap::Writer<W>>,
+    topics: Vec<TopicInfo>,
+    channel_ids: Vec<u16>,
+    sequences: Vec<u32>,
+    buf: Vec<u8>,
+    messages: StepMessages,
+    metrics: Metrics,
+    report: Option<MetricReport>,
+    airframe: Airframe,
+    truth: Uncertainty,
+    events: Events,
+    path: Vec<[f64; 3]>,
+    samples: u64,
+    last_ns: u64,
+    error: Option<TelemetryError>,
+}
+
+impl McapSink<BufWriter<File>> {
+    /// Create `path` (and its parent directories) for a run of `scenario`. Refuses to replace an
+    /// existing file unless `force`.
+    pub fn create(
+        path: &Path,
+        force: bool,
+        scenario: &Scenario,
+        provenance: &Provenance,
+        options: McapOptions,
+    ) -> Result<Self, TelemetryError> {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|e| TelemetryError::io(parent, e))?;
+        }
+        let mut open = std::fs::OpenOptions::new();
+        open.write(true).read(true);
+        if force {
+            open.create(true).truncate(true);
+        } else {
+            open.create_new(true);
+        }
+        let file = open.open(path).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                TelemetryError::Exists {
+                    path: path.to_path_buf(),
+                }
+            } else {
+                TelemetryError::io(path, e)
+            }
+        })?;
+        Self::new(BufWriter::new(file), scenario, provenance, options)
+    }
+
+    /// [`McapSink::finish`], then flush the file (an error there is reported too).
+    pub fn finish_file(self, end: &RunEnd, path: &Path) -> Result<WriteSummary, TelemetryError> {
+        let (summary, out) = self.finish_into_inner(end)?;
+        let file = out
+            .into_inner()
+            .map_err(|e| TelemetryError::io(path, e.into_error()))?;
+        file.sync_all().map_err(|e| TelemetryError::io(path, e))?;
+        Ok(summary)
+    }
+}
+
+fn write_err(topic: &str) -> impl FnOnce(mcap::McapError) -> TelemetryError + '_ {
+    move |source| TelemetryError::Write {
+        topic: topic.to_string(),
+        source,
+    }
+}
+
+impl<W: Write + Seek> McapSink<W> {
+    /// Start a file on `out`: header, schemas, channels, provenance metadata and the scenario and
+    /// airframe attachments (all before the first message, so chunking is undisturbed).
+    pub fn new(
+        out: W,
+        scenario: &Scenario,
+        provenance: &Provenance,
+        options: McapOptions,
+    ) -> Result<Self, TelemetryError> {
+        let af = scenario.airframe.clone();
+        let metrics = Metrics::from_airframe(scenario.spec.step_s, &af)?;
+        let opts = mcap::WriteOptions::new()
+            .compression(options.compress.then_some(mcap::Compression::Zstd))
+            .compression_level(options.compression_level)
+            .compression_threads(options.compression_threads)
+            .chunk_size(Some(options.chunk_size))
+            .library(format!("flightbench {}", super::provenance::CRATE_VERSION));
+        let mut writer = opts.create(out).map_err(write_err("<header>"))?;
+        let topics = topics::all();
+        let mut channel_ids = Vec::with_capacity(topics.len());
+        for t in &topics {
+            if t.descriptor_set.is_empty() {
+                return Err(TelemetryError::MissingSchema {
+                    topic: t.topic.to_string(),
+                    schema: t.schema_name.to_string(),
+                });
+            }
+            let schema = writer
+                .add_schema(t.schema_name, "protobuf", &t.descriptor_set)
+                .map_err(write_err(t.topic))?;
+            let id = writer
+                .add_channel(schema, t.topic, "protobuf", &BTreeMap::new())
+                .map_err(write_err(t.topic))?;
+            channel_ids.push(id);
+        }
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: METADATA_NAME.to_string(),
+                metadata: provenance.metadata(),
+            })
+            .map_err(write_err("<metadata>"))?;
+        for (name, text) in [
+            (SCENARIO_ATTACHMENT, &provenance.scenario_toml),
+            (AIRFRAME_ATTACHMENT, &provenance.airframe_toml),
+        ] {
+            writer
+                .attach(&mcap::Attachment {
+                    log_time: 0,
+                    create_time: 0,
+                    name: name.to_string(),
+                    media_type: "application/toml".to_string(),
+                    data: Cow::Borrowed(text.as_bytes()),
+                })
+                .map_err(write_err("<attachment>"))?;
+        }
+        let n = topics.len();
+        let mut sink = Self {
+            writer: Some(writer),
+            topics,
+            channel_ids,
+            sequences: vec![0; n],
+            buf: Vec::with_capacity(4096),
+            messages: StepMessages::default(),
+            metrics,
+            report: None,
+            truth: scenario.spec.uncertainty,
+            events: Events::default(),
+            path: Vec::new(),
+            samples: 0,
+            last_ns: 0,
+            error: None,
+            airframe: af,
+        };
+        let scene = convert::aircraft_scene(&sink.airframe, 0);
+        sink.write(topic_index::SCENE, 0, &scene)?;
+        Ok(sink)
+    }
+
+    /// Encode `msg` into the reused buffer and write it on channel `index` at `ns`.
+    fn write<M: prost::Message>(&mut self, index: usize, ns: u64, msg: &M) -> Result<(), TelemetryError> {
+        let writer = self.writer.as_mut().ok_or(TelemetryError::Finished)?;
+        let topic = self.topics[index].topic;
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|source| TelemetryError::Encode {
+                topic: topic.to_string(),
+                source,
+            })?;
+        let sequence = self.sequences[index];
+        self.sequences[index] = sequence.wrapping_add(1);
+        writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: self.channel_ids[index],
+                    sequence,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                &self.buf,
+            )
+            .map_err(write_err(topic))
+    }
+
+    fn event(&mut self, ns: u64, level: Level, text: String) -> Result<(), TelemetryError> {
+        let log = convert::log(ns, level, text);
+        self.write(topic_index::LOG, ns, &log)
+    }
+
+    /// Log one frame on every per-step topic, plus any events it starts or ends.
+    pub fn log_frame(&mut self, frame: &Frame) -> Result<(), TelemetryError> {
+        let ns = convert::time_ns(frame.t_s);
+        // A refused (non-finite) sample is the divergence itself: the metrics stay those of the
+        // samples before it, as in the runner.
+        if self.metrics.push(&metric_sample(frame, &self.airframe)).is_ok() {
+            self.report = self.metrics.finish().ok();
+        }
+        let report = self.report.unwrap_or_else(empty_report);
+        let mut msgs = std::mem::take(&mut self.messages);
+        msgs.fill(frame, &self.airframe, &self.truth, &report);
+        let r = self.write_step(ns, &msgs);
+        self.messages = msgs;
+        r?;
+        self.samples += 1;
+        self.last_ns = ns;
+        self.detect_events(frame, ns)?;
+        let k = self.samples - 1;
+        if k % PATH_POINT_EVERY == 0 {
+            let x = &frame.plant_state;
+            self.path.push([x.east, x.north, x.h]);
+        }
+        if k % PATH_UPDATE_EVERY == 0 && k > 0 {
+            let scene = convert::flight_path_scene(&self.path, ns);
+            self.write(topic_index::SCENE, ns, &scene)?;
+        }
+        Ok(())
+    }
+
+    fn write_step(&mut self, ns: u64, m: &StepMessages) -> Result<(), TelemetryError> {
+        use topic_index::*;
+        self.write(PLANT_STATE, ns, &m.plant_state)?;
+        self.write(PLANT_AERO, ns, &m.plant_aero)?;
+        self.write(PLANT_ACTUATORS, ns, &m.plant_actuators)?;
+        self.write(PLANT_PROPULSION, ns, &m.plant_propulsion)?;
+        self.write(REFERENCE, ns, &m.reference)?;
+        self.write(CONTROL_OBSERVER, ns, &m.observer)?;
+        self.write(CONTROL_ESTIMATOR, ns, &m.estimator)?;
+        self.write(CONTROL_BACKSTEPPING, ns, &m.backstepping)?;
+        self.write(CONTROL_MANIFOLD, ns, &m.manifold)?;
+        self.write(METRICS, ns, &m.metrics)?;
+        self.write(TF, ns, &m.transform)
+    }
+
+    fn detect_events(&mut self, frame: &Frame, ns: u64) -> Result<(), TelemetryError> {
+        let t = frame.t_s;
+        let flags = convert::saturation_flags(frame, &self.airframe);
+        for (i, (mag, rate)) in flags.into_iter().enumerate() {
+            let now = mag || rate;
+            if now != self.events.saturated[i] {
+                self.events.saturated[i] = now;
+                let name = ACTUATOR_NAMES[i];
+                if now {
+                    self.events.saturated_since_s[i] = t;
+                    let which = match (mag, rate) {
+                        (true, true) => "magnitude and rate limits",
+                        (true, false) => "magnitude limit",
+                        _ => "rate limit",
+                    };
+                    self.event(
+                        ns,
+                        Level::Warning,
+                        format!("saturation start: {name} at its {which} (t = {t:.3} s)"),
+                    )?;
+                } else {
+                    let since = self.events.saturated_since_s[i];
+                    self.event(
+                        ns,
+                        Level::Info,
+                        format!(
+                            "saturation end: {name} (t = {t:.3} s, episode {:.3} s)",
+                            t - since
+                        ),
+                    )?;
+                }
+            }
+        }
+        let on = convert::on_manifold(frame);
+        if on != self.events.on_manifold {
+            self.events.on_manifold = on;
+            let (level, text) = if on {
+                (
+                    Level::Info,
+                    format!("manifold reached: all four residuals below threshold (t = {t:.3} s)"),
+                )
+            } else {
+                (
+                    Level::Warning,
+                    format!("manifold left: a residual is above its threshold (t = {t:.3} s)"),
+                )
+            };
+            self.event(ns, level, text)?;
+        }
+        let out = frame.control.w_s <= 0.0;
+        if out != self.events.blended_out {
+            self.events.blended_out = out;
+            let alpha = frame.plant_state.alpha.to_degrees();
+            let text = if out {
+                format!("surfaces blended out (alpha = {alpha:.2} deg > 55 deg): thrust vectoring only (t = {t:.3} s)")
+            } else {
+                format!("surfaces blended back in (alpha = {alpha:.2} deg) (t = {t:.3} s)")
+            };
+            self.event(ns, Level::Info, text)?;
+        }
+        Ok(())
+    }
+
+    /// Frames logged so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Close the file: final flight path, a `foxglove.Log` saying how the run ended, then the
+    /// summary section with all indexes. Returns the first error met while logging, if any.
+    pub fn finish(self, end: &RunEnd) -> Result<WriteSummary, TelemetryError> {
+        self.finish_into_inner(end).map(|(s, _)| s)
+    }
+
+    /// [`McapSink::finish`], returning the underlying writer too.
+    pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(WriteSummary, W), TelemetryError> {
+        let logging_error = self.error.take();
+        let ns = self.last_ns;
+        let (level, text) = match (end, &logging_error) {
+            (_, Some(e)) => (Level::Error, format!("logging failed: {e}")),
+            (RunEnd::Completed, None) => (
+                Level::Info,
+                format!("run completed: {} samples", self.samples),
+            ),
+            (RunEnd::Diverged(why), None) => (Level::Error, format!("run {why}")),
+            (RunEnd::Interrupted(why), None) => (Level::Warning, format!("run {why}")),
+            (RunEnd::Failed(why), None) => (Level::Error, format!("run failed: {why}")),
+        };
+        let scene = convert::flight_path_scene(&self.path, ns);
+        let tail = self
+            .write(topic_index::SCENE, ns, &scene)
+            .and_then(|()| self.event(ns, level, text));
+        let mut writer = self.writer.take().ok_or(TelemetryError::Finished)?;
+        let summary = writer.finish().map_err(write_err("<summary>"));
+        let out = writer.into_inner();
+        if let Some(e) = logging_error {
+            return Err(e);
+        }
+        tail?;
+        let summary = summary?;
+        let stats = summary.stats.unwrap_or_default();
+        let messages = self
+            .topics
+            .iter()
+            .zip(&self.channel_ids)
+            .map(|(t, id)| {
+                (
+                    t.topic.to_string(),
+                    stats.channel_message_counts.get(id).copied().unwrap_or(0),
+                )
+            })
+            .collect();
+        Ok((
+            WriteSummary {
+                samples: self.samples,
+                messages,
+                message_count: stats.message_count,
+                chunk_count: stats.chunk_count,
+            },
+            out,
+        ))
+    }
+}
+
+impl<W: Write + Seek> Sink for McapSink<W> {
+    /// Log the frame; after the first error the sink stops writing and keeps the error for
+    /// [`McapSink::finish`].
+    fn observe(&mut self, frame: &Frame) {
+        if self.error.is_none() {
+            if let Err(e) = self.log_frame(frame) {
+                self.error = Some(e);
+            }
+        }
+    }
+}
+
+fn empty_report() -> MetricReport {
+    MetricReport {
+        rmse_deg: 0.0,
+        rmse_alpha_deg: 0.0,
+        rmse_beta_deg: 0.0,
+        rmse_ps_dps: 0.0,
+        max_error_deg: 0.0,
+        max_alpha_error_deg: 0.0,
+        ec_j: 0.0,
+        ec_ud_j: 0.0,
+        max_de_deg: 0.0,
+        max_dz_deg: 0.0,
+        max_dy_deg: 0.0,
+        manifold_time_s: None,
+        manifold_time_w1_s: None,
+        manifold_time_w2_s: None,
+        manifold_time_d1_s: None,
+        manifold_time_d2_s: None,
+        actuators: Default::default(),
+        track_change_deg: 0.0,
+        max_alpha_deg: 0.0,
+        min_vt_m_s: 0.0,
+        max_vt_m_s: 0.0,
+        max_qbar_pa: 0.0,
+        samples: 0,
+        t_final_s: 0.0,
+    }
+}
+
+/// Channel indexes in [`topics::all`] order.
+mod topic_index {
+    pub const PLANT_STATE: usize = 0;
+    pub const PLANT_AERO: usize = 1;
+    pub const PLANT_ACTUATORS: usize = 2;
+    pub const PLANT_PROPULSION: usize = 3;
+    pub const REFERENCE: usize = 4;
+    pub const CONTROL_OBSERVER: usize = 5;
+    pub const CONTROL_ESTIMATOR: usize = 6;
+    pub const CONTROL_BACKSTEPPING: usize = 7;
+    pub const CONTROL_MANIFOLD: usize = 8;
+    pub const METRICS: usize = 9;
+    pub const TF: usize = 10;
+    pub const SCENE: usize = 11;
+    pub const LOG: usize = 12;
+}
