@@ -68,6 +68,11 @@ pub struct ControllerConfig {
     pub regressor_filter: SecondOrderFilter,
     /// Magnitude/rate-limited actuator command filter (29) (zeta 0.8, wn 30 rad/s, §5.6).
     pub command_filter: SecondOrderFilter,
+    /// Initial estimate theta1_hat(0) = [dCX, dCY, dCZ] (MODEL.md §5.7: zero, as in the paper;
+    /// non-zero only to check Remark 4, an estimator started at the truth stays there).
+    pub theta1_hat0: [f64; 3],
+    /// Initial estimate theta2_hat(0) = [dCl, dCm, dCn] (zero by default, see `theta1_hat0`).
+    pub theta2_hat0: [f64; 3],
 }
 
 impl Default for ControllerConfig {
@@ -90,6 +95,8 @@ impl Default for ControllerConfig {
             virtual_filter: SecondOrderFilter::COMMAND,
             regressor_filter: SecondOrderFilter::COMMAND,
             command_filter: SecondOrderFilter::COMMAND,
+            theta1_hat0: [0.0; 3],
+            theta2_hat0: [0.0; 3],
         }
     }
 }
@@ -123,6 +130,20 @@ impl ControllerConfig {
         self.virtual_filter.validate(v, &f("virtual_filter"))?;
         self.regressor_filter.validate(v, &f("regressor_filter"))?;
         self.command_filter.validate(v, &f("command_filter"))?;
+        for i in 0..3 {
+            v.in_range(
+                &f(&format!("theta1_hat0[{i}]")),
+                self.theta1_hat0[i],
+                -2.0,
+                2.0,
+            )?;
+            v.in_range(
+                &f(&format!("theta2_hat0[{i}]")),
+                self.theta2_hat0[i],
+                -1.0,
+                1.0,
+            )?;
+        }
         Ok(())
     }
 }

@@ -149,15 +149,37 @@ impl Controller {
         xc[U_C..U_C + N_ACT].copy_from_slice(&m.delta);
         // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
         xc[REF] = m.alpha;
-        // omega_bar_d(0) with eta_hat = theta_hat = 0, e1 = 0 (sigma_r = sigma), xi = 0.
+        let cfg = &self.config;
+        let (th1, th2) = if cfg.compensate_parameters {
+            (
+                Vector3::from(cfg.theta1_hat0),
+                Vector3::from(cfg.theta2_hat0),
+            )
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        // theta1_hat(0): the CEA holds it as a state; the NCEA's phi1(0) = theta1_hat(0) −
+        // gamma1 D1ᵀ eps1(0), with eps1(0) = 0 (sigma_r(0) = sigma(0), xi1(0) = 0).
+        for i in 0..3 {
+            xc[PHI1 + i] = th1[i];
+        }
+        if !self.uses_ii_observer() {
+            for i in 0..3 {
+                xc[PHI2 + i] = th2[i];
+            }
+        }
+        // omega_bar_d(0) from theta1_hat(0) with eta_hat = 0 and e1 = 0; the virtual-control
+        // filter starts at its input (A11).
         let sig = self.evaluate(meas, cmd, &xc, None);
         xc[OMEGA_BAR_R] = sig.omega_bar_d[0];
         xc[OMEGA_BAR_R + 1] = sig.omega_bar_d[1];
-        if self.uses_ii_observer() && self.config.compensate_parameters {
+        if self.uses_ii_observer() && cfg.compensate_parameters {
+            // eps2(0) ≠ 0 (the aircraft starts at omega_bar = 0, omega_bar_r(0) = omega_bar_d(0)),
+            // so phi(0) = theta_hat(0) − Gamma D^T eps(0) makes theta_hat(0) exact (§5.7).
             let sig = self.evaluate(meas, cmd, &xc, None);
-            let g2 = Vector3::from(self.config.gamma2);
-            let phi1 = -self.config.gamma1 * mf.d1.transpose() * sig.eps1;
-            let phi2 = -g2.component_mul(&(mf.d2.transpose() * sig.eps2));
+            let g2 = Vector3::from(cfg.gamma2);
+            let phi1 = th1 - cfg.gamma1 * mf.d1.transpose() * sig.eps1;
+            let phi2 = th2 - g2.component_mul(&(mf.d2.transpose() * sig.eps2));
             for i in 0..3 {
                 xc[PHI1 + i] = phi1[i];
                 xc[PHI2 + i] = phi2[i];
