@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use flightbench::model::plant::Switches;
+use flightbench::model::plant::{Switches, STATE_NAMES};
 use flightbench::model::{trim, Airframe, Plant, PlantInput, PlantState, TrimRequest};
 use flightbench::sim::{
     rk4_step, simulate, steps_for, DivergenceReason, Envelope, OpenLoop, System,
@@ -144,34 +144,34 @@ fn envelope_violations_and_nan_are_typed() {
     let mut s = base;
     s.alpha = 96f64.to_radians();
     assert!(matches!(
-        env.check(&s.to_array()),
+        env.check(&s.to_array(), &STATE_NAMES),
         Some(DivergenceReason::AlphaOutOfRange { .. })
     ));
     s = base;
     s.alpha = (-21f64).to_radians();
     assert!(matches!(
-        env.check(&s.to_array()),
+        env.check(&s.to_array(), &STATE_NAMES),
         Some(DivergenceReason::AlphaOutOfRange { .. })
     ));
     s = base;
     s.beta = 46f64.to_radians();
     assert!(matches!(
-        env.check(&s.to_array()),
+        env.check(&s.to_array(), &STATE_NAMES),
         Some(DivergenceReason::BetaOutOfRange { .. })
     ));
     s = base;
     s.vt = 19.0;
     assert!(matches!(
-        env.check(&s.to_array()),
+        env.check(&s.to_array(), &STATE_NAMES),
         Some(DivergenceReason::AirspeedTooLow { .. })
     ));
     s = base;
     s.q = f64::NAN;
-    match env.check(&s.to_array()) {
+    match env.check(&s.to_array(), &STATE_NAMES) {
         Some(DivergenceReason::NonFinite { state }) => assert_eq!(state, "q_rad_s"),
         other => panic!("{other:?}"),
     }
-    assert_eq!(env.check(&base.to_array()), None);
+    assert_eq!(env.check(&base.to_array(), &STATE_NAMES), None);
 }
 
 /// A plant whose state turns NaN (zero airspeed) stops instead of panicking.

@@ -54,6 +54,15 @@ pub fn json_view(r: &RunResult) -> serde_json::Value {
     })
 }
 
+/// Fixed-point for readable magnitudes, scientific beyond (a diverged run's numbers can be huge).
+fn num(v: f64, prec: usize) -> String {
+    if v.is_finite() && v.abs() < 1e7 {
+        format!("{v:.prec$}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
 fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| String::from("never"), |t| format!("{t:.3}"))
 }

@@ -24,7 +24,6 @@ pub fn g2(af: &Airframe, alpha: f64, qs: f64, thrust_n: f64, cd: &ControlDerivat
     let roll_l = c.c3 * ca + c.c4 * sa; // ps row, per unit L
     let roll_n = c.c4 * ca + c.c9 * sa; // ps row, per unit N
     let yaw_l = -c.c3 * sa + c.c4 * ca; // rs row, per unit L
-    let yaw_n = -c.c4 * sa + c.c9 * ca; // rs row, per unit N
     let g11 = qs
         * b
         * ((c.c3 * cd.cl_da + c.c4 * cd.cn_da) * ca + (c.c4 * cd.cl_da + c.c9 * cd.cn_da) * sa);
@@ -43,7 +42,6 @@ pub fn g2(af: &Airframe, alpha: f64, qs: f64, thrust_n: f64, cd: &ControlDerivat
     let g26 = -c.c7 * t * af.x_t;
     let g34 = (c.c4 * sa - c.c9 * ca) * t * af.x_t;
     let g36 = yaw_l * t * af.y_t / 2.0;
-    debug_assert!((g34 + yaw_n * t * af.x_t).abs() <= 1e-12 * g34.abs().max(1.0));
     G2Matrix::from_row_slice(&[
         g11, 0.0, g13, g14, g14, g16, -g16, //
         0.0, g22, 0.0, 0.0, 0.0, g26, g26, //

@@ -76,12 +76,13 @@ impl std::fmt::Display for Divergence {
 }
 
 impl Envelope {
-    /// Check a full state vector whose first 25 entries are the plant state. Non-finite entries
-    /// anywhere in `x` are reported by name when they are plant states, by index otherwise.
-    pub fn check(&self, x: &[f64]) -> Option<DivergenceReason> {
+    /// Check a full state vector whose first 25 entries are the plant state. A non-finite entry
+    /// is reported by its name in `names` (the system's state names), by index if unnamed.
+    pub fn check(&self, x: &[f64], names: &[&str]) -> Option<DivergenceReason> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            let state = STATE_NAMES
+            let state = names
                 .get(i)
+                .or_else(|| STATE_NAMES.get(i))
                 .map_or_else(|| format!("x[{i}]"), |s| (*s).to_string());
             return Some(DivergenceReason::NonFinite { state });
         }

@@ -33,6 +33,7 @@ pub fn simulate<S, const N: usize>(
 where
     S: System<N>,
 {
+    let names = sys.state_names();
     for k in 0..=n_steps {
         let t = k as f64 * h;
         let snapshot = *x;
@@ -44,7 +45,7 @@ where
         };
         observer(k, t, &snapshot, &output);
         if let Some(env) = envelope {
-            if let Some(reason) = env.check(&snapshot) {
+            if let Some(reason) = env.check(&snapshot, &names) {
                 *x = snapshot;
                 return RunOutcome {
                     steps: k,
