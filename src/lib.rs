@@ -17,4 +17,5 @@ pub mod config;
 pub mod control;
 pub mod metrics;
 pub mod model;
+pub mod paper;
 pub mod sim;

@@ -15,7 +15,7 @@ fn every_builtin_runs_30_s_without_divergence() {
         assert_eq!(r.steps, 6000, "{name}");
         assert_eq!(r.metrics.samples, 6001, "{name}: N + 1 samples incl. t = 0");
         assert!((r.metrics.t_final_s - 30.0).abs() < 1e-12);
-        let json = serde_json::to_value(&r.metrics).unwrap();
+        let json = serde_json::to_value(r.metrics).unwrap();
         for (k, v) in json.as_object().unwrap() {
             if let Some(x) = v.as_f64() {
                 assert!(x.is_finite(), "{name}: {k} = {x}");

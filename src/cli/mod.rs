@@ -2,6 +2,7 @@
 //! call that tests reach directly.
 
 mod demo;
+mod paper;
 mod run;
 mod trim;
 
@@ -31,6 +32,8 @@ pub enum Command {
     List,
     /// Run one scenario and print its metrics.
     Run(run::RunArgs),
+    /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
+    Paper(paper::PaperArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Demo(args) => demo::run(&args),
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),
+        Command::Paper(args) => paper::run(&args),
     }
 }
 

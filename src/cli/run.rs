@@ -79,8 +79,9 @@ pub fn print_table(r: &RunResult) {
         m.max_error_deg, m.max_alpha_error_deg
     );
     println!(
-        "  ec_j                   {:>10.1}   (with u_d: {:.1})",
-        m.ec_j, m.ec_ud_j
+        "  ec_j                   {:>10}   (with u_d: {})",
+        num(m.ec_j, 1),
+        num(m.ec_ud_j, 1)
     );
     println!(
         "  max |de|, |dz|, |dy|   {:>7.3} {:>7.3} {:>7.3} deg",
@@ -101,12 +102,12 @@ pub fn print_table(r: &RunResult) {
     println!("  actuator  mag_sat  rate_sat  episodes  longest_s  max_cmd_gap_deg");
     for (name, a) in m.actuators.entries() {
         println!(
-            "  {name:<8} {:>8.4} {:>9.4} {:>9} {:>10.3} {:>16.3}",
+            "  {name:<8} {:>8.4} {:>9.4} {:>9} {:>10.3} {:>16}",
             a.mag_sat_fraction,
             a.rate_sat_fraction,
             a.sat_episodes,
             a.longest_sat_s,
-            a.max_cmd_gap_deg
+            num(a.max_cmd_gap_deg, 3)
         );
     }
     println!("  {} steps in {:.1} ms wall", r.steps, r.wall_s * 1e3);

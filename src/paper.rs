@@ -1,0 +1,472 @@
+//! The paper's Table 2 and conclusions beside this bench's results.
+//!
+//! Runs the eight built-in scenarios and evaluates each conclusion of Zhou et al. (2021) §5 from
+//! the bench's own numbers. **The bench flies a surrogate airframe** (MODEL.md §4, V2): the
+//! paper's wind-tunnel data are not public, so its numbers are printed for reference only and
+//! the comparison is about *conclusions* (orderings, convergence, constraint handling), never
+//! about matching values. Conclusions the surrogate is not expected to reproduce (MODEL.md V10)
+//! are marked as such instead of being silently dropped.
+
+use crate::metrics::MetricReport;
+use crate::sim::closed_loop::Frame;
+use crate::sim::runner::{run_scenario, RunResult};
+use crate::sim::scenario::{Scenario, ScenarioError};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// One row of the paper's Table 2 (scenario (a)).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PaperRow {
+    pub rmse_deg: f64,
+    pub max_error_deg: f64,
+    pub ec_j: f64,
+    pub max_de_deg: f64,
+    pub max_dz_deg: f64,
+}
+
+/// Table 2 of the paper: NCEA, CEA cases 1–3.
+pub const PAPER_TABLE_2: [(&str, PaperRow); 4] = [
+    (
+        "aoa-ncea",
+        PaperRow {
+            rmse_deg: 0.3205,
+            max_error_deg: 1.65,
+            ec_j: 2.53e5,
+            max_de_deg: 12.15,
+            max_dz_deg: 8.05,
+        },
+    ),
+    (
+        "aoa-cea1",
+        PaperRow {
+            rmse_deg: 0.8126,
+            max_error_deg: 4.18,
+            ec_j: 2.64e5,
+            max_de_deg: 19.75,
+            max_dz_deg: 7.72,
+        },
+    ),
+    (
+        "aoa-cea2",
+        PaperRow {
+            rmse_deg: 0.4486,
+            max_error_deg: 2.10,
+            ec_j: 2.75e5,
+            max_de_deg: 13.80,
+            max_dz_deg: 8.50,
+        },
+    ),
+    (
+        "aoa-cea3",
+        PaperRow {
+            rmse_deg: 1.120,
+            max_error_deg: 3.45,
+            ec_j: 5.55e5,
+            max_de_deg: 14.05,
+            max_dz_deg: 10.9,
+        },
+    ),
+];
+
+/// What a run contributes beyond its metrics: quantities the conclusions need.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RunDetails {
+    /// Final estimates.
+    pub theta1_hat: [f64; 3],
+    pub theta2_hat: [f64; 3],
+    /// True parameters.
+    pub theta1: [f64; 3],
+    pub theta2: [f64; 3],
+    /// Largest surface command while alpha > 55° [rad] (must be exactly 0).
+    pub max_surface_cmd_above_55_rad: f64,
+    /// Samples with alpha > 55°.
+    pub samples_above_55: u64,
+    /// Largest |eps1| [deg] and |eps2| [deg/s] after the first second.
+    pub max_eps1_deg: f64,
+    pub max_eps2_dps: f64,
+    /// |eps1|, |eps2| at the end.
+    pub final_eps1_deg: f64,
+    pub final_eps2_dps: f64,
+}
+
+struct DetailProbe {
+    d: RunDetails,
+}
+
+impl DetailProbe {
+    fn new(theta1: Vector3<f64>, theta2: Vector3<f64>) -> Self {
+        Self {
+            d: RunDetails {
+                theta1_hat: [0.0; 3],
+                theta2_hat: [0.0; 3],
+                theta1: theta1.into(),
+                theta2: theta2.into(),
+                max_surface_cmd_above_55_rad: 0.0,
+                samples_above_55: 0,
+                max_eps1_deg: 0.0,
+                max_eps2_dps: 0.0,
+                final_eps1_deg: 0.0,
+                final_eps2_dps: 0.0,
+            },
+        }
+    }
+
+    fn observe(&mut self, f: &Frame) {
+        let c = &f.control;
+        let d = &mut self.d;
+        d.theta1_hat = c.theta1_hat.into();
+        d.theta2_hat = c.theta2_hat.into();
+        if f.plant_state.alpha > 55f64.to_radians() {
+            d.samples_above_55 += 1;
+            for u in &c.u_d[..3] {
+                d.max_surface_cmd_above_55_rad = d.max_surface_cmd_above_55_rad.max(u.abs());
+            }
+        }
+        d.final_eps1_deg = c.eps1.amax().to_degrees();
+        d.final_eps2_dps = c.eps2.amax().to_degrees();
+        if f.t_s >= 1.0 {
+            d.max_eps1_deg = d.max_eps1_deg.max(d.final_eps1_deg);
+            d.max_eps2_dps = d.max_eps2_dps.max(d.final_eps2_dps);
+        }
+    }
+}
+
+/// One scenario's result with the details.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperRun {
+    pub result: RunResult,
+    pub details: RunDetails,
+}
+
+/// A conclusion of the paper, evaluated on the bench.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Conclusion {
+    pub id: usize,
+    /// The paper's claim.
+    pub claim: String,
+    /// Whether it holds on this bench.
+    pub holds: bool,
+    /// Whether the surrogate airframe is expected to reproduce it (MODEL.md §11).
+    pub expected: bool,
+    /// The bench's evidence, with figures.
+    pub evidence: String,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PaperComparison {
+    pub runs: Vec<PaperRun>,
+    pub conclusions: Vec<Conclusion>,
+}
+
+impl PaperComparison {
+    /// All conclusions that the bench is expected to reproduce do hold.
+    pub fn all_expected_hold(&self) -> bool {
+        self.conclusions.iter().all(|c| c.holds || !c.expected)
+    }
+
+    pub fn run(&self, name: &str) -> Option<&PaperRun> {
+        self.runs.iter().find(|r| r.result.scenario == name)
+    }
+}
+
+/// Run one scenario with the detail probe.
+pub fn run_with_details(name: &str) -> Result<PaperRun, ScenarioError> {
+    let sc = Scenario::load(name, &[])?;
+    let mut probe = DetailProbe::new(sc.spec.uncertainty.theta1(), sc.spec.uncertainty.theta2());
+    let mut sink = |f: &Frame| probe.observe(f);
+    let result = run_scenario(&sc, &mut [&mut sink])?;
+    Ok(PaperRun {
+        result,
+        details: probe.d,
+    })
+}
+
+/// Run all eight built-ins and evaluate the paper's conclusions.
+pub fn compare() -> Result<PaperComparison, ScenarioError> {
+    let mut runs = Vec::new();
+    for name in Scenario::builtin_names() {
+        runs.push(run_with_details(name)?);
+    }
+    let conclusions = evaluate(&runs);
+    Ok(PaperComparison { runs, conclusions })
+}
+
+fn metrics<'a>(runs: &'a [PaperRun], name: &str) -> Option<&'a MetricReport> {
+    runs.iter()
+        .find(|r| r.result.scenario == name)
+        .map(|r| &r.result.metrics)
+}
+
+fn fmt_opt(t: Option<f64>) -> String {
+    t.map_or_else(|| "never".into(), |t| format!("{t:.2} s"))
+}
+
+/// Evaluate every conclusion from the runs (missing runs make a conclusion fail, not vanish).
+pub fn evaluate(runs: &[PaperRun]) -> Vec<Conclusion> {
+    let mut out = Vec::new();
+    let mut add = |claim: &str, expected: bool, r: Option<(bool, String)>| {
+        let (holds, evidence) = r.unwrap_or((false, "a required run is missing".into()));
+        out.push(Conclusion {
+            id: out.len() + 1,
+            claim: claim.to_string(),
+            holds,
+            expected,
+            evidence,
+        });
+    };
+    let failed: Vec<String> = runs
+        .iter()
+        .filter(|r| !r.result.is_ok())
+        .map(|r| format!("{}: {}", r.result.scenario, r.result.status))
+        .collect();
+    add(
+        "every run completes without divergence",
+        true,
+        Some((
+            failed.is_empty() && runs.len() == 8,
+            if failed.is_empty() {
+                format!("all {} scenarios ran their full 30 s", runs.len())
+            } else {
+                failed.join("; ")
+            },
+        )),
+    );
+    let aoa = (|| {
+        Some((
+            metrics(runs, "aoa-ncea")?,
+            [
+                metrics(runs, "aoa-cea1")?,
+                metrics(runs, "aoa-cea2")?,
+                metrics(runs, "aoa-cea3")?,
+            ],
+        ))
+    })();
+    add(
+        "NCEA outperforms the three CEA laws in command tracking (RMSE)",
+        true,
+        aoa.map(|(n, c)| {
+            let min = c.iter().map(|m| m.rmse_deg).fold(f64::INFINITY, f64::min);
+            (
+                n.rmse_deg < min,
+                format!(
+                    "RMSE NCEA {:.4}° vs CEA {:.4} / {:.4} / {:.4}°",
+                    n.rmse_deg, c[0].rmse_deg, c[1].rmse_deg, c[2].rmse_deg
+                ),
+            )
+        }),
+    );
+    add(
+        "NCEA outperforms the three CEA laws in energy consumption (EC)",
+        true,
+        aoa.map(|(n, c)| {
+            let min = c.iter().map(|m| m.ec_j).fold(f64::INFINITY, f64::min);
+            (
+                n.ec_j < min,
+                format!(
+                    "EC NCEA {:.4e} J vs CEA {:.4e} / {:.4e} / {:.4e} J (margin {:.2} %)",
+                    n.ec_j,
+                    c[0].ec_j,
+                    c[1].ec_j,
+                    c[2].ec_j,
+                    100.0 * (min - n.ec_j) / min
+                ),
+            )
+        }),
+    );
+    add(
+        "the CEA tracking performance is sensitive to the adaptation gains",
+        true,
+        aoa.map(|(_, c)| {
+            let v: Vec<f64> = c.iter().map(|m| m.rmse_deg).collect();
+            let (lo, hi) = (
+                v.iter().cloned().fold(f64::INFINITY, f64::min),
+                v.iter().cloned().fold(0.0, f64::max),
+            );
+            (
+                (hi - lo) / lo > 0.10,
+                format!(
+                    "CEA RMSE spread {:.0} % ({lo:.4}–{hi:.4}°)",
+                    100.0 * (hi - lo) / lo
+                ),
+            )
+        }),
+    );
+    add(
+        "CEA case 3 converges faster than case 1, at the expense of energy consumption",
+        true,
+        aoa.map(|(_, c)| {
+            let faster = match (c[2].manifold_time_s, c[0].manifold_time_s) {
+                (Some(t3), Some(t1)) => t3 < t1,
+                (Some(_), None) => true,
+                _ => false,
+            };
+            (
+                faster && c[2].ec_j > c[0].ec_j,
+                format!(
+                    "manifold time case 3 {} vs case 1 {}; EC {:.4e} vs {:.4e} J",
+                    fmt_opt(c[2].manifold_time_s),
+                    fmt_opt(c[0].manifold_time_s),
+                    c[2].ec_j,
+                    c[0].ec_j
+                ),
+            )
+        }),
+    );
+    let ncea = runs.iter().find(|r| r.result.scenario == "aoa-ncea");
+    add(
+        "the NCEA trajectory reaches the manifold D1·θ̃1 = D2·θ̃2 = 0 (and W·η̃ = 0)",
+        true,
+        ncea.map(|r| {
+            let m = &r.result.metrics;
+            (
+                m.manifold_time_s.is_some(),
+                format!(
+                    "manifold time {} (W1 {}, W2 {}, D1 {}, D2 {})",
+                    fmt_opt(m.manifold_time_s),
+                    fmt_opt(m.manifold_time_w1_s),
+                    fmt_opt(m.manifold_time_w2_s),
+                    fmt_opt(m.manifold_time_d1_s),
+                    fmt_opt(m.manifold_time_d2_s)
+                ),
+            )
+        }),
+    );
+    add(
+        "ΔCm is estimated precisely, ΔCZ is not (rank D1 < 3)",
+        true,
+        ncea.map(|r| {
+            let d = &r.details;
+            let cm_err = (d.theta2_hat[1] - d.theta2[1]).abs() / d.theta2[1].abs().max(1e-12);
+            let cz_err = (d.theta1_hat[2] - d.theta1[2]).abs();
+            let t1_err = (Vector3::from(d.theta1_hat) - Vector3::from(d.theta1)).norm();
+            (
+                cm_err < 0.05 && t1_err > 0.01,
+                format!(
+                    "ΔCm_hat {:.5} vs {:.5} ({:.2} %); θ1_hat {:?} vs θ1 {:?} (|ΔCZ error| {:.4}, |θ̃1| {:.4})",
+                    d.theta2_hat[1],
+                    d.theta2[1],
+                    100.0 * cm_err,
+                    d.theta1_hat.map(|v| (v * 1e4).round() / 1e4),
+                    d.theta1,
+                    cz_err,
+                    t1_err
+                ),
+            )
+        }),
+    );
+    let herbst = (|| {
+        Some([
+            metrics(runs, "herbst-case1")?,
+            metrics(runs, "herbst-case2")?,
+            metrics(runs, "herbst-case3")?,
+        ])
+    })();
+    add(
+        "Herbst: compensating unsteady effects and parameters (case 1) tracks best; unsteady compensation alone (case 2) beats none (case 3)",
+        true,
+        herbst.map(|h| {
+            (
+                h[0].rmse_deg < h[1].rmse_deg && h[1].rmse_deg < h[2].rmse_deg,
+                format!("RMSE case 1 {:.4}°, case 2 {:.4}°, case 3 {:.4}°", h[0].rmse_deg, h[1].rmse_deg, h[2].rmse_deg),
+            )
+        }),
+    );
+    let h1 = runs.iter().find(|r| r.result.scenario == "herbst-case1");
+    add(
+        "Herbst: the aerodynamic surfaces are set to zero above 55° and the aircraft is flown on thrust vectoring alone",
+        true,
+        h1.map(|r| {
+            let d = &r.details;
+            (
+                d.samples_above_55 > 0 && d.max_surface_cmd_above_55_rad == 0.0,
+                format!(
+                    "{} samples above 55°, largest surface command there {:e} rad; max alpha {:.2}°",
+                    d.samples_above_55, d.max_surface_cmd_above_55_rad, r.result.metrics.max_alpha_deg
+                ),
+            )
+        }),
+    );
+    let sat = runs
+        .iter()
+        .find(|r| r.result.scenario == "herbst-saturation");
+    add(
+        "Herbst: the compensated errors converge although the thrust-vector nozzles saturate",
+        true,
+        (|| {
+            let a = h1?;
+            let s = sat?;
+            let ep = |r: &PaperRun| {
+                let m = &r.result.metrics.actuators;
+                m.dyl.sat_episodes + m.dyr.sat_episodes + m.dzl.sat_episodes + m.dzr.sat_episodes
+            };
+            let ok = |r: &PaperRun| {
+                ep(r) > 0
+                    && r.details.max_eps1_deg < 0.5
+                    && r.details.max_eps2_dps < 1.0
+                    && r.details.final_eps2_dps < 0.01
+            };
+            Some((
+                ok(a) && ok(s),
+                format!(
+                    "case 1: {} nozzle saturation episodes, max |ε1| {:.3}°, |ε2| {:.3}°/s, final |ε2| {:.1e}°/s; \
+                     fast roll: {} episodes (yaw nozzles at the magnitude limit {:.2} s), max |ε1| {:.3}°, |ε2| {:.3}°/s, \
+                     while the tracking error peaks at {:.2}",
+                    ep(a),
+                    a.details.max_eps1_deg,
+                    a.details.max_eps2_dps,
+                    a.details.final_eps2_dps,
+                    ep(s),
+                    s.result.metrics.actuators.dyl.mag_sat_fraction * s.result.metrics.samples as f64 * 0.005,
+                    s.details.max_eps1_deg,
+                    s.details.max_eps2_dps,
+                    s.result.metrics.max_error_deg
+                ),
+            ))
+        })(),
+    );
+    add(
+        "Herbst: W·η̃, D1·θ̃1, D2·θ̃2 all converge (the paper: after 25.5 s)",
+        true,
+        herbst.map(|h| {
+            (
+                h[0].manifold_time_s.is_some(),
+                format!(
+                    "case 1 manifold time {} (paper 25.5 s, different airframe and commands)",
+                    fmt_opt(h[0].manifold_time_s)
+                ),
+            )
+        }),
+    );
+    add(
+        "Table 2 ordering of the CEA cases: case 2 tracks best, case 3 worst (RMSE 0.449 / 0.813 / 1.120)",
+        false,
+        aoa.map(|(_, c)| {
+            (
+                c[1].rmse_deg < c[0].rmse_deg && c[2].rmse_deg > c[0].rmse_deg,
+                format!(
+                    "bench CEA RMSE case 1 {:.4}, case 2 {:.4}, case 3 {:.4}°: on the surrogate airframe with per-channel \
+                     scaled gains (MODEL.md V9) the fast case converges fastest without the paper's transient penalty, and \
+                     all methods end on the same command-filter error (V10)",
+                    c[0].rmse_deg, c[1].rmse_deg, c[2].rmse_deg
+                ),
+            )
+        }),
+    );
+    add(
+        "Table 2 margins: NCEA's RMSE is 29–71 % below the CEA cases (0.32 vs 0.45–1.12)",
+        false,
+        aoa.map(|(n, c)| {
+            let min = c.iter().map(|m| m.rmse_deg).fold(f64::INFINITY, f64::min);
+            let margin = 100.0 * (min - n.rmse_deg) / min;
+            (
+                margin >= 29.0,
+                format!(
+                    "bench margin to the best CEA case {margin:.0} %: after the initial adaptation transient every converged \
+                     estimator leaves the same command-filter error, so the margin measures adaptation speed only (MODEL.md V10)"
+                ),
+            )
+        }),
+    );
+    out
+}

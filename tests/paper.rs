@@ -1,0 +1,100 @@
+//! `flightbench paper`: every conclusion the bench is expected to reproduce holds, and the
+//! evaluation is discriminating (a degraded result makes the conclusion fail).
+
+use flightbench::paper::{self, evaluate};
+
+#[test]
+fn expected_conclusions_hold_and_unreproduced_ones_are_marked() {
+    let cmp = paper::compare().unwrap();
+    assert_eq!(cmp.runs.len(), 8);
+    for c in &cmp.conclusions {
+        if c.expected {
+            assert!(
+                c.holds,
+                "conclusion {} fails: {} — {}",
+                c.id, c.claim, c.evidence
+            );
+        }
+        assert!(!c.evidence.is_empty());
+    }
+    assert!(cmp.all_expected_hold());
+    // MODEL.md V10: the Table-2 CEA ordering and margins are documented as not reproduced.
+    assert!(cmp.conclusions.iter().any(|c| !c.expected && !c.holds));
+}
+
+#[test]
+fn evaluation_detects_a_degraded_controller() {
+    let cmp = paper::compare().unwrap();
+    let mut runs = cmp.runs.clone();
+    // Make NCEA's tracking worse than CEA case 3's: conclusion 2 must fail.
+    let cea3 = runs
+        .iter()
+        .find(|r| r.result.scenario == "aoa-cea3")
+        .unwrap()
+        .result
+        .metrics
+        .rmse_deg;
+    let n = runs
+        .iter_mut()
+        .find(|r| r.result.scenario == "aoa-ncea")
+        .unwrap();
+    n.result.metrics.rmse_deg = cea3 * 1.01;
+    let c = evaluate(&runs);
+    let tracking = c
+        .iter()
+        .find(|c| c.claim.contains("command tracking"))
+        .unwrap();
+    assert!(!tracking.holds, "{}", tracking.evidence);
+    // A surface commanded above 55° breaks the thrust-vectoring-only conclusion.
+    let mut runs = cmp.runs.clone();
+    let h = runs
+        .iter_mut()
+        .find(|r| r.result.scenario == "herbst-case1")
+        .unwrap();
+    h.details.max_surface_cmd_above_55_rad = 1e-9;
+    let c = evaluate(&runs);
+    assert!(
+        !c.iter()
+            .find(|c| c.claim.contains("above 55"))
+            .unwrap()
+            .holds
+    );
+    // A missing run fails its conclusions rather than dropping them.
+    let runs: Vec<_> = cmp
+        .runs
+        .iter()
+        .filter(|r| r.result.scenario != "herbst-case2")
+        .cloned()
+        .collect();
+    let c = evaluate(&runs);
+    assert_eq!(c.len(), cmp.conclusions.len());
+    assert!(c
+        .iter()
+        .any(|c| c.expected && !c.holds && c.evidence.contains("missing")));
+}
+
+#[test]
+fn paper_cli_json_has_runs_and_conclusions() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(["paper", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["runs"].as_array().unwrap().len(), 8);
+    assert!(v["conclusions"].as_array().unwrap().len() >= 10);
+    let table = std::process::Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .arg("paper")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(
+        text.contains("SURROGATE") && text.contains("0.3205"),
+        "{text}"
+    );
+}
