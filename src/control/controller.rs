@@ -13,7 +13,6 @@ use super::filters::{LimitedCommandFilter, SecondOrderFilter};
 use super::layout::*;
 use super::regressors::{self, Measured, ModelFunctions};
 use crate::model::airframe::{Airframe, N_ACT};
-use crate::model::atmosphere;
 use crate::model::effectiveness::{self, ActVector};
 use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
 use nalgebra::{Matrix2x3, Matrix3, SVector, Vector2, Vector3};
@@ -190,6 +189,7 @@ impl Controller {
 
     /// Evaluate the controller: algebraic signals and, when `dxc` is given, the state
     /// derivative.
+    #[inline]
     pub fn evaluate(
         &self,
         meas: &Measurements,
@@ -438,9 +438,7 @@ impl Controller {
         let mut d1dot = mf.dd1_dalpha * meas.alpha_dot + mf.dd1_dbeta * meas.beta_dot;
         let mut d2dot = mf.dd2_dalpha * meas.alpha_dot;
         if self.config.full_d_dot {
-            let air = atmosphere::air(m.h);
-            let qbar_rate = 2.0 * meas.vt_dot / m.vt
-                + air.density_gradient_kg_m4 * meas.h_dot / air.density_kg_m3;
+            let qbar_rate = 2.0 * meas.vt_dot / m.vt + mf.drho_dh * meas.h_dot / mf.rho;
             d1dot += mf.d1 * (qbar_rate - meas.vt_dot / m.vt);
             d2dot += mf.d2 * qbar_rate;
         }

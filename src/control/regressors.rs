@@ -41,6 +41,9 @@ pub struct Measured {
 /// The model functions at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelFunctions {
+    /// Air density and its altitude gradient at the measured altitude (§2.1).
+    pub rho: f64,
+    pub drho_dh: f64,
     pub qbar: f64,
     /// `QS = Qbar S`.
     pub qs_n: f64,
@@ -77,12 +80,13 @@ pub fn moment_to_rate(af: &Airframe, alpha: f64, moment: &Vector3<f64>) -> Vecto
 }
 
 /// Evaluate f1, f2, W1, W2, D1, D2, G2 and dD/dalpha, dD/dbeta (MODEL.md §5.1, §3.2–3.3).
+#[inline]
 pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
     let c = &af.inertia;
     let mass = af.mass_kg;
     let vt = m.vt;
-    let (sa, ca) = m.alpha.sin_cos();
-    let (sb, cb) = m.beta.sin_cos();
+    let tr = aero::Trig::new(m.alpha, m.beta);
+    let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
     let tb = sb / cb;
     let [da, de, dr, dyl, dyr, dzl, dzr] = m.delta;
     let (p, q, r) = (m.p, m.q, m.r);
@@ -95,9 +99,8 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
     let k = qs_n / (mass * vt);
 
     let half_v = 0.5 / vt;
-    let nominal = aero::nominal(
-        m.alpha,
-        m.beta,
+    let nominal = aero::nominal_trig(
+        &tr,
         p * af.b * half_v,
         q * af.cbar * half_v,
         r * af.b * half_v,
@@ -191,7 +194,7 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
         0.0,
         qsb * yaw_n,
     );
-    let g2 = effectiveness::g2(af, m.alpha, qs_n, m.thrust_n, &cd);
+    let g2 = effectiveness::g2_trig(af, sa, ca, qs_n, m.thrust_n, &cd);
     let dd1_dalpha = Matrix2x3::new(
         -k * ca / cb,
         0.0,
@@ -220,6 +223,8 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
         qsb * (-c.c4 * ca - c.c9 * sa),
     );
     ModelFunctions {
+        rho: air.density_kg_m3,
+        drho_dh: air.density_gradient_kg_m4,
         qbar,
         qs_n,
         k,

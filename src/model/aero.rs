@@ -57,7 +57,12 @@ pub fn normal_force(alpha: f64) -> f64 {
 /// Static pitching moment `Cm0(a)` (§4.1).
 #[inline]
 pub fn pitch_moment_static(alpha: f64) -> f64 {
-    let sa = alpha.sin();
+    pitch_moment_static_sa(alpha, alpha.sin())
+}
+
+/// [`pitch_moment_static`] with `sin(alpha)` precomputed.
+#[inline]
+fn pitch_moment_static_sa(alpha: f64, sa: f64) -> f64 {
     let x = (alpha - 45.0 * DEG) / (10.0 * DEG);
     -0.015 - 0.16 * sa + 0.10 * (-x * x).exp() - 0.04 * sa * sa
 }
@@ -80,6 +85,31 @@ pub struct NominalCoefficients {
     pub cn: f64,
 }
 
+/// Sines and cosines of alpha and beta, computed once per evaluation and shared by the models.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trig {
+    pub alpha: f64,
+    pub sa: f64,
+    pub ca: f64,
+    pub sb: f64,
+    pub cb: f64,
+}
+
+impl Trig {
+    #[inline]
+    pub fn new(alpha: f64, beta: f64) -> Self {
+        let (sa, ca) = alpha.sin_cos();
+        let (sb, cb) = beta.sin_cos();
+        Self {
+            alpha,
+            sa,
+            ca,
+            sb,
+            cb,
+        }
+    }
+}
+
 /// Nominal coefficients (§4.1–4.2) at `alpha`, `beta` [rad], non-dimensional rates
 /// `phat = p b/(2Vt)`, `qhat = q cbar/(2Vt)`, `rhat = r b/(2Vt)` and measured elevator `de` [rad].
 pub fn nominal(
@@ -90,8 +120,13 @@ pub fn nominal(
     rhat: f64,
     de: f64,
 ) -> NominalCoefficients {
-    let (sa, ca) = alpha.sin_cos();
-    let (sb, cb) = beta.sin_cos();
+    nominal_trig(&Trig::new(alpha, beta), phat, qhat, rhat, de)
+}
+
+/// [`nominal`] with the angles' sines and cosines precomputed.
+pub fn nominal_trig(tr: &Trig, phat: f64, qhat: f64, rhat: f64, de: f64) -> NominalCoefficients {
+    let alpha = tr.alpha;
+    let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
     let fs = separation(alpha);
     let s26 = s2060(alpha);
     let cn_static = (1.0 - fs) * (0.05 + 3.30 * sa) + fs * (1.95 - 0.55 * ca * ca);
@@ -111,7 +146,7 @@ pub fn nominal(
         cy: cyb * sb + cyr * rhat,
         cz: -cn_static * cb * cb + czq * qhat,
         cl: clb * sb + clp * phat + clr * rhat,
-        cm: pitch_moment_static(alpha) + cmq * qhat,
+        cm: pitch_moment_static_sa(alpha, sa) + cmq * qhat,
         cn: cnb * sb + cnp * phat + cnr * rhat,
     }
 }

@@ -18,8 +18,20 @@ pub type ActVector = SVector<f64, N_ACT>;
 /// G2 of §3.2 (thrust columns 4–7, linearised nozzles, thrust `T` per engine) and §3.3
 /// (surface columns 1–3, alpha-dependent control derivatives) at dynamic pressure × area `qs`.
 pub fn g2(af: &Airframe, alpha: f64, qs: f64, thrust_n: f64, cd: &ControlDerivatives) -> G2Matrix {
-    let c = &af.inertia;
     let (sa, ca) = alpha.sin_cos();
+    g2_trig(af, sa, ca, qs, thrust_n, cd)
+}
+
+/// [`g2`] with `sin(alpha)`, `cos(alpha)` precomputed.
+pub fn g2_trig(
+    af: &Airframe,
+    sa: f64,
+    ca: f64,
+    qs: f64,
+    thrust_n: f64,
+    cd: &ControlDerivatives,
+) -> G2Matrix {
+    let c = &af.inertia;
     let (b, t) = (af.b, thrust_n);
     let roll_l = c.c3 * ca + c.c4 * sa; // ps row, per unit L
     let roll_n = c.c4 * ca + c.c9 * sa; // ps row, per unit N

@@ -9,7 +9,7 @@
 //! offsets `dC` (theta1, theta2), unsteady-model variations — are fixed for a run.
 
 use super::actuators;
-use super::aero::{self, ControlDerivatives, NominalCoefficients};
+use super::aero::{self, ControlDerivatives, NominalCoefficients, Trig};
 use super::airframe::{Airframe, N_ACT};
 use super::atmosphere::{self, Air, G0};
 use super::propulsion;
@@ -261,9 +261,10 @@ pub struct PlantEval {
     pub omega_s: [f64; 3],
     /// Their derivatives (§2.5).
     pub omega_s_dot: [f64; 3],
-    /// Euler angles `[phi, theta, psi]`.
+    /// Euler angles `[phi, theta, psi]` (zero from [`Plant::evaluate_dynamics`]).
     pub euler: [f64; 3],
-    /// Flight-path angle gamma and track chi [rad] (§2.4).
+    /// Flight-path angle gamma and track chi [rad] (§2.4) (zero from
+    /// [`Plant::evaluate_dynamics`]).
     pub gamma: f64,
     pub chi: f64,
     /// NED velocity `[n_dot, e_dot, d_dot]` [m/s].
@@ -330,13 +331,11 @@ pub fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
 pub fn wind_axis_force_equations(
     mass: f64,
     vt: f64,
-    alpha: f64,
-    beta: f64,
+    tr: &Trig,
     omega_s: [f64; 3],
     f: &Vector3<f64>,
 ) -> [f64; 3] {
-    let (sa, ca) = alpha.sin_cos();
-    let (sb, cb) = beta.sin_cos();
+    let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
     let [ps, qs, rs] = omega_s;
     [
         (f.x * ca * cb + f.y * sb + f.z * sa * cb) / mass,
@@ -365,15 +364,28 @@ impl Plant {
     }
 
     /// Evaluate the plant at state `x` with inputs `u`: forces and moments (§2.2, §2.3, §4.3),
-    /// rigid-body equations (§2.2–2.4), unsteady model (§4.5) and actuators (§1).
+    /// rigid-body equations (§2.2–2.4), unsteady model (§4.5) and actuators (§1), with every
+    /// output signal.
     pub fn evaluate(&self, x: &PlantState, u: &PlantInput) -> PlantEval {
+        self.evaluate_with(x, u, true)
+    }
+
+    /// [`Self::evaluate`] without the attitude/trajectory outputs that the dynamics do not need
+    /// (`euler`, `gamma`, `chi` are left zero): the inner RK4 stages use this.
+    #[inline]
+    pub fn evaluate_dynamics(&self, x: &PlantState, u: &PlantInput) -> PlantEval {
+        self.evaluate_with(x, u, false)
+    }
+
+    #[inline]
+    fn evaluate_with(&self, x: &PlantState, u: &PlantInput, outputs: bool) -> PlantEval {
         let af = &self.airframe;
         let c = &af.inertia;
         let dc = &self.uncertainty;
         let m = af.mass_kg;
         let vt = x.vt;
-        let (sa, ca) = x.alpha.sin_cos();
-        let (sb, cb) = x.beta.sin_cos();
+        let tr = Trig::new(x.alpha, x.beta);
+        let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
         let [da, de, dr, dyl, dyr, dzl, dzr] = x.delta;
 
         let air = atmosphere::air(x.h);
@@ -382,9 +394,8 @@ impl Plant {
 
         // Aerodynamics (§4.1–4.4) with the true uncertainty (§4.3).
         let half_v = 0.5 / vt;
-        let nominal = aero::nominal(
-            x.alpha,
-            x.beta,
+        let nominal = aero::nominal_trig(
+            &tr,
             x.p * af.b * half_v,
             x.q * af.cbar * half_v,
             x.r * af.b * half_v,
@@ -438,9 +449,8 @@ impl Plant {
         let moment = aero_moment + thrust_moment;
 
         // Force equations (§2.2).
-        let omega_s = x.stability_rates();
-        let [vt_dot, alpha_dot, beta_dot] =
-            wind_axis_force_equations(m, vt, x.alpha, x.beta, omega_s, &force);
+        let omega_s = [x.p * ca + x.r * sa, x.q, -x.p * sa + x.r * ca];
+        let [vt_dot, alpha_dot, beta_dot] = wind_axis_force_equations(m, vt, &tr, omega_s, &force);
 
         // Moment equations (§2.3).
         let (p, q, r) = (x.p, x.q, x.r);
@@ -504,9 +514,17 @@ impl Plant {
             thrust_moment,
             omega_s,
             omega_s_dot,
-            euler: quat_to_euler(&x.quat),
-            gamma: (-ned[2] / vt).clamp(-1.0, 1.0).asin(),
-            chi: ned[1].atan2(ned[0]),
+            euler: if outputs {
+                quat_to_euler(&x.quat)
+            } else {
+                [0.0; 3]
+            },
+            gamma: if outputs {
+                (-ned[2] / vt).clamp(-1.0, 1.0).asin()
+            } else {
+                0.0
+            },
+            chi: if outputs { ned[1].atan2(ned[0]) } else { 0.0 },
             ned_velocity: ned,
             load_factor: -(aero_force.z + thrust_force.z) / (m * G0),
         }
@@ -515,6 +533,6 @@ impl Plant {
     /// The state derivative alone (§2).
     #[inline]
     pub fn derivative(&self, x: &PlantState, u: &PlantInput) -> PlantState {
-        self.evaluate(x, u).dx
+        self.evaluate_dynamics(x, u).dx
     }
 }

@@ -99,7 +99,12 @@ fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64) -> Measurements
 }
 
 impl<S: Schedule> ClosedLoop<S> {
-    fn plant_part(&self, t: f64, x: &[f64]) -> (PlantState, PlantEval, Scheduled, Measurements) {
+    fn plant_part(
+        &self,
+        t: f64,
+        x: &[f64],
+        outputs: bool,
+    ) -> (PlantState, PlantEval, Scheduled, Measurements) {
         let ps = PlantState::from_slice(&x[..N_PLANT]);
         let sched = self.schedule.at(t);
         let mut u_c = [0.0; N_ACT];
@@ -108,7 +113,11 @@ impl<S: Schedule> ClosedLoop<S> {
             u_c,
             thrust_n: sched.thrust_n,
         };
-        let eval = self.plant.evaluate(&ps, &input);
+        let eval = if outputs {
+            self.plant.evaluate(&ps, &input)
+        } else {
+            self.plant.evaluate_dynamics(&ps, &input)
+        };
         let meas = measurements(&ps, &eval, sched.thrust_n);
         (ps, eval, sched, meas)
     }
@@ -119,7 +128,7 @@ impl<S: Schedule> ClosedLoop<S> {
         plant0.write_to(&mut x);
         // u_c(0) = delta(0), so the plant sees its trim commands while measuring.
         x[N_PLANT + U_C..N_PLANT + U_C + N_ACT].copy_from_slice(&plant0.delta);
-        let (_, _, sched, meas) = self.plant_part(0.0, &x);
+        let (_, _, sched, meas) = self.plant_part(0.0, &x, false);
         let xc = self.controller.initial_state(&meas, &sched.commands);
         x[N_PLANT..].copy_from_slice(&xc);
         x
@@ -132,7 +141,7 @@ impl<S: Schedule> ClosedLoop<S> {
 
     /// [`Self::frame`], writing the state derivative into `dx` when given.
     fn frame_with(&self, t: f64, x: &[f64; N_CLOSED], dx: Option<&mut [f64; N_CLOSED]>) -> Frame {
-        let (ps, eval, sched, meas) = self.plant_part(t, x);
+        let (ps, eval, sched, meas) = self.plant_part(t, x, true);
         let control = match dx {
             Some(dx) => {
                 eval.dx.write_to(&mut dx[..N_PLANT]);
@@ -192,7 +201,7 @@ impl<S: Schedule> System<N_CLOSED> for ClosedLoop<S> {
     }
 
     fn derivative(&self, t: f64, x: &[f64; N_CLOSED], dx: &mut [f64; N_CLOSED]) {
-        let (_, eval, sched, meas) = self.plant_part(t, x);
+        let (_, eval, sched, meas) = self.plant_part(t, x, false);
         eval.dx.write_to(&mut dx[..N_PLANT]);
         self.controller.evaluate(
             &meas,
