@@ -17,5 +17,6 @@ pub mod config;
 pub mod control;
 pub mod metrics;
 pub mod model;
+pub mod paper;
 pub mod sim;
 pub mod telemetry;

@@ -13,7 +13,6 @@ use super::filters::{LimitedCommandFilter, SecondOrderFilter};
 use super::layout::*;
 use super::regressors::{self, Measured, ModelFunctions};
 use crate::model::airframe::{Airframe, N_ACT};
-use crate::model::atmosphere;
 use crate::model::effectiveness::{self, ActVector};
 use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
 use nalgebra::{Matrix2x3, Matrix3, SVector, Vector2, Vector3};
@@ -149,15 +148,37 @@ impl Controller {
         xc[U_C..U_C + N_ACT].copy_from_slice(&m.delta);
         // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
         xc[REF] = m.alpha;
-        // omega_bar_d(0) with eta_hat = theta_hat = 0, e1 = 0 (sigma_r = sigma), xi = 0.
+        let cfg = &self.config;
+        let (th1, th2) = if cfg.compensate_parameters {
+            (
+                Vector3::from(cfg.theta1_hat0),
+                Vector3::from(cfg.theta2_hat0),
+            )
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        // theta1_hat(0): the CEA holds it as a state; the NCEA's phi1(0) = theta1_hat(0) −
+        // gamma1 D1ᵀ eps1(0), with eps1(0) = 0 (sigma_r(0) = sigma(0), xi1(0) = 0).
+        for i in 0..3 {
+            xc[PHI1 + i] = th1[i];
+        }
+        if !self.uses_ii_observer() {
+            for i in 0..3 {
+                xc[PHI2 + i] = th2[i];
+            }
+        }
+        // omega_bar_d(0) from theta1_hat(0) with eta_hat = 0 and e1 = 0; the virtual-control
+        // filter starts at its input (A11).
         let sig = self.evaluate(meas, cmd, &xc, None);
         xc[OMEGA_BAR_R] = sig.omega_bar_d[0];
         xc[OMEGA_BAR_R + 1] = sig.omega_bar_d[1];
-        if self.uses_ii_observer() && self.config.compensate_parameters {
+        if self.uses_ii_observer() && cfg.compensate_parameters {
+            // eps2(0) ≠ 0 (the aircraft starts at omega_bar = 0, omega_bar_r(0) = omega_bar_d(0)),
+            // so phi(0) = theta_hat(0) − Gamma D^T eps(0) makes theta_hat(0) exact (§5.7).
             let sig = self.evaluate(meas, cmd, &xc, None);
-            let g2 = Vector3::from(self.config.gamma2);
-            let phi1 = -self.config.gamma1 * mf.d1.transpose() * sig.eps1;
-            let phi2 = -g2.component_mul(&(mf.d2.transpose() * sig.eps2));
+            let g2 = Vector3::from(cfg.gamma2);
+            let phi1 = th1 - cfg.gamma1 * mf.d1.transpose() * sig.eps1;
+            let phi2 = th2 - g2.component_mul(&(mf.d2.transpose() * sig.eps2));
             for i in 0..3 {
                 xc[PHI1 + i] = phi1[i];
                 xc[PHI2 + i] = phi2[i];
@@ -168,6 +189,7 @@ impl Controller {
 
     /// Evaluate the controller: algebraic signals and, when `dxc` is given, the state
     /// derivative.
+    #[inline]
     pub fn evaluate(
         &self,
         meas: &Measurements,
@@ -416,9 +438,7 @@ impl Controller {
         let mut d1dot = mf.dd1_dalpha * meas.alpha_dot + mf.dd1_dbeta * meas.beta_dot;
         let mut d2dot = mf.dd2_dalpha * meas.alpha_dot;
         if self.config.full_d_dot {
-            let air = atmosphere::air(m.h);
-            let qbar_rate = 2.0 * meas.vt_dot / m.vt
-                + air.density_gradient_kg_m4 * meas.h_dot / air.density_kg_m3;
+            let qbar_rate = 2.0 * meas.vt_dot / m.vt + mf.drho_dh * meas.h_dot / mf.rho;
             d1dot += mf.d1 * (qbar_rate - meas.vt_dot / m.vt);
             d2dot += mf.d2 * qbar_rate;
         }

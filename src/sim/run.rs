@@ -52,6 +52,7 @@ pub fn simulate_until<S, const N: usize>(
 where
     S: System<N>,
 {
+    let names = sys.state_names();
     for k in 0..=n_steps {
         if k > 0 && stop() {
             return RunOutcome {
@@ -71,7 +72,7 @@ where
         };
         observer(k, t, &snapshot, &output);
         if let Some(env) = envelope {
-            if let Some(reason) = env.check(&snapshot) {
+            if let Some(reason) = env.check(&snapshot, &names) {
                 *x = snapshot;
                 return RunOutcome {
                     steps: k,
