@@ -15,6 +15,7 @@
 
 pub mod config;
 pub mod control;
+pub mod golden;
 pub mod metrics;
 pub mod model;
 pub mod paper;

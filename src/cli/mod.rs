@@ -2,6 +2,7 @@
 //! call that tests reach directly.
 
 mod demo;
+mod golden;
 mod paper;
 mod run;
 mod trim;
@@ -34,6 +35,11 @@ pub enum Command {
     Run(run::RunArgs),
     /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
     Paper(paper::PaperArgs),
+    /// Golden-trace regression: compare runs with `golden/`, or bless an intended change.
+    Golden {
+        #[command(subcommand)]
+        command: golden::GoldenCommand,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -67,6 +73,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),
         Command::Paper(args) => paper::run(&args),
+        Command::Golden { command } => golden::run(&command),
     }
 }
 

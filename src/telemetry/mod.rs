@@ -37,6 +37,7 @@ mod proto;
 pub mod provenance;
 pub mod read;
 pub mod topics;
+pub mod trace;
 pub mod writer;
 
 pub use error::TelemetryError;

@@ -1,0 +1,131 @@
+//! `flightbench golden check|bless [SCENARIO…]`.
+
+use flightbench::golden::{self, report, CheckOptions};
+use flightbench::sim::scenario::Scenario;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum GoldenCommand {
+    /// Run scenarios and compare them with their golden files (exit 1 when any moved).
+    Check(GoldenArgs),
+    /// Run scenarios and rewrite their golden files, printing what changed (refused when CI is set).
+    Bless(GoldenArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct GoldenArgs {
+    /// Built-in scenarios (default: all eight).
+    pub scenarios: Vec<String>,
+    /// Golden directory.
+    #[arg(long, value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+    /// Override a scenario value before running (check only; compares even though the
+    /// configuration hash then differs: a what-if against the golden).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub overrides: Vec<String>,
+    /// Where failing checks write their report (default: target/golden-diff).
+    #[arg(long, value_name = "DIR")]
+    pub diff_dir: Option<PathBuf>,
+}
+
+fn names(args: &GoldenArgs) -> anyhow::Result<Vec<String>> {
+    let builtins = Scenario::builtin_names();
+    if args.scenarios.is_empty() {
+        return Ok(builtins.iter().map(|s| s.to_string()).collect());
+    }
+    for s in &args.scenarios {
+        if !builtins.contains(&s.as_str()) {
+            anyhow::bail!(
+                "unknown scenario `{s}`: golden files exist for the built-ins ({})",
+                builtins.join(", ")
+            );
+        }
+    }
+    Ok(args.scenarios.clone())
+}
+
+pub fn run(cmd: &GoldenCommand) -> anyhow::Result<i32> {
+    match cmd {
+        GoldenCommand::Check(args) => check(args),
+        GoldenCommand::Bless(args) => bless(args),
+    }
+}
+
+fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
+    let names = match names(args) {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(2);
+        }
+    };
+    let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
+    let diff_root = args.diff_dir.clone().unwrap_or_else(golden::diff_root);
+    let options = CheckOptions {
+        ignore_config_change: !args.overrides.is_empty(),
+    };
+    let mut rows = Vec::new();
+    let mut failed = 0;
+    for name in &names {
+        let sc = Scenario::load(name, &args.overrides)?;
+        let rec = golden::record(&sc)?;
+        let (outcome, diff) = golden::check_and_report(&dir, &rec, options, &diff_root)?;
+        if !outcome.passed() {
+            failed += 1;
+            eprint!("{}", report::summary(&outcome, diff.as_deref()));
+        }
+        let c = &outcome.comparison;
+        rows.push((
+            name.clone(),
+            if outcome.config_changed.is_some() {
+                "re-bless"
+            } else if outcome.passed() {
+                "ok"
+            } else {
+                "FAILED"
+            },
+            c.metric_failures.len(),
+            c.compared_metrics,
+            c.path_failures.len(),
+            c.compared_paths,
+        ));
+    }
+    println!(
+        "{:<18} {:<9} {:>15} {:>17}",
+        "scenario", "result", "metrics moved", "signals moved"
+    );
+    for (n, r, mf, mc, pf, pc) in &rows {
+        println!(
+            "{n:<18} {r:<9} {:>15} {:>17}",
+            format!("{mf}/{mc}"),
+            format!("{pf}/{pc}")
+        );
+    }
+    Ok(i32::from(failed > 0))
+}
+
+fn bless(args: &GoldenArgs) -> anyhow::Result<i32> {
+    if golden::in_ci() {
+        eprintln!("error: {}", golden::GoldenError::BlessRefused);
+        return Ok(2);
+    }
+    if !args.overrides.is_empty() {
+        eprintln!("error: `golden bless` takes no --set: a golden is the built-in scenario itself");
+        return Ok(2);
+    }
+    let names = match names(args) {
+        Ok(n) => n,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(2);
+        }
+    };
+    let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
+    for name in &names {
+        let sc = Scenario::load(name, &[])?;
+        let rec = golden::record(&sc)?;
+        let summary = golden::bless(&dir, &rec)?;
+        print!("{}", report::bless_summary(&summary));
+    }
+    Ok(0)
+}

@@ -1,0 +1,279 @@
+//! Record, check and bless: the three steps of the golden workflow.
+
+use super::compare::{compare_metrics, compare_traces, Comparison};
+use super::file::{self, GoldenHeader, GoldenMetrics, TRACE_EVERY_STEPS};
+use super::tolerance::{ToleranceRules, Tolerances};
+use super::{in_ci, GoldenError};
+use crate::sim::runner::{run_scenario, RunResult};
+use crate::sim::scenario::Scenario;
+use crate::telemetry::read::{read_bytes, McapFile};
+use crate::telemetry::trace::Trace;
+use crate::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::{Path, PathBuf};
+
+/// A finished run with its MCAP record (in memory) read back as a trace.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    pub scenario: String,
+    pub result: RunResult,
+    /// SHA-256 of the full configuration ([`Provenance::config_hash`]).
+    pub config_sha256: String,
+    pub step_s: f64,
+    /// The complete MCAP file of the run.
+    pub mcap: Vec<u8>,
+    pub file: McapFile,
+    /// The flightbench topics of the file, by message path.
+    pub trace: Trace,
+}
+
+/// Is `schema` one of the bench's own messages (the compared topics)?
+fn compared_schema(_topic: &str, schema: &str) -> bool {
+    schema.starts_with("flightbench.")
+}
+
+/// Run `scenario` with every channel logged to an in-memory MCAP file and read it back.
+pub fn record(scenario: &Scenario) -> Result<Recording, GoldenError> {
+    let provenance = Provenance::of_scenario(scenario);
+    let options = McapOptions {
+        compression_level: 1,
+        ..McapOptions::default()
+    };
+    let mut sink = McapSink::new(Cursor::new(Vec::new()), scenario, &provenance, options)?;
+    let result = run_scenario(scenario, &mut [&mut sink])?;
+    let (_, out) = sink.finish_into_inner(&RunEnd::of(&result))?;
+    let mcap = out.into_inner();
+    let name = PathBuf::from(format!("{} (actual run)", scenario.spec.name));
+    let file = read_bytes(&name, &mcap)?;
+    let trace = Trace::from_file(&file, compared_schema)?;
+    Ok(Recording {
+        scenario: scenario.spec.name.clone(),
+        result,
+        config_sha256: provenance.config_hash(),
+        step_s: scenario.spec.step_s,
+        mcap,
+        file,
+        trace,
+    })
+}
+
+/// How to check.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CheckOptions {
+    /// Compare even when the configuration hash differs (a deliberate what-if with overrides).
+    pub ignore_config_change: bool,
+}
+
+/// The outcome of checking one recording against its golden files.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub scenario: String,
+    pub golden_toml: PathBuf,
+    pub golden_mcap: PathBuf,
+    pub header: GoldenHeader,
+    /// `(golden, actual)` configuration hashes when they differ.
+    pub config_changed: Option<(String, String)>,
+    pub comparison: Comparison,
+}
+
+impl Outcome {
+    pub fn passed(&self) -> bool {
+        self.config_changed.is_none() && self.comparison.passed()
+    }
+}
+
+/// Load the golden files of `scenario` from `dir`.
+pub fn load(
+    dir: &Path,
+    scenario: &str,
+) -> Result<(GoldenMetrics, Trace, PathBuf, PathBuf), GoldenError> {
+    let (toml_path, _) = file::paths(dir, scenario);
+    if !toml_path.exists() {
+        return Err(GoldenError::Missing {
+            scenario: scenario.to_string(),
+            path: toml_path,
+        });
+    }
+    let golden = GoldenMetrics::load(&toml_path)?;
+    let trace_path = dir.join(&golden.header.trace);
+    let mcap = crate::telemetry::read::read_file(&trace_path)?;
+    let trace = Trace::from_file(&mcap, compared_schema)?;
+    Ok((golden, trace, toml_path, trace_path.clone()))
+}
+
+/// Compare `rec` with the golden files of its scenario in `dir`. A golden whose configuration
+/// hash no longer matches is reported as changed and not compared (unless asked to).
+pub fn check(dir: &Path, rec: &Recording, options: CheckOptions) -> Result<Outcome, GoldenError> {
+    let (golden, trace, golden_toml, golden_mcap) = load(dir, &rec.scenario)?;
+    check_against(&golden, &trace, golden_toml, golden_mcap, rec, options)
+}
+
+/// [`check`] with golden data already in memory (e.g. a deliberately altered golden trace).
+pub fn check_against(
+    golden: &GoldenMetrics,
+    trace: &Trace,
+    golden_toml: PathBuf,
+    golden_mcap: PathBuf,
+    rec: &Recording,
+    options: CheckOptions,
+) -> Result<Outcome, GoldenError> {
+    let config_changed = (golden.header.config_sha256 != rec.config_sha256).then(|| {
+        (
+            golden.header.config_sha256.clone(),
+            rec.config_sha256.clone(),
+        )
+    });
+    let mut comparison = Comparison::default();
+    if config_changed.is_none() || options.ignore_config_change {
+        let tolerances = Tolerances::new(&golden.tolerances);
+        if golden.header.status != rec.result.status {
+            comparison.status_change =
+                Some((golden.header.status.clone(), rec.result.status.clone()));
+        }
+        compare_traces(trace, &rec.trace, &tolerances, &mut comparison);
+        compare_metrics(
+            &golden.metrics,
+            &file::flatten_metrics(&rec.result.metrics),
+            &tolerances,
+            &mut comparison,
+        );
+    }
+    Ok(Outcome {
+        scenario: rec.scenario.clone(),
+        golden_toml,
+        golden_mcap,
+        header: golden.header.clone(),
+        config_changed: if options.ignore_config_change {
+            None
+        } else {
+            config_changed
+        },
+        comparison,
+    })
+}
+
+/// [`check`], and on failure write the diff directory under `diff_root` (see
+/// [`super::report::write_diff`]); returns the outcome and that directory.
+pub fn check_and_report(
+    dir: &Path,
+    rec: &Recording,
+    options: CheckOptions,
+    diff_root: &Path,
+) -> Result<(Outcome, Option<PathBuf>), GoldenError> {
+    let (golden, trace, golden_toml, golden_mcap) = load(dir, &rec.scenario)?;
+    let outcome = check_against(&golden, &trace, golden_toml, golden_mcap, rec, options)?;
+    let diff = if outcome.passed() {
+        None
+    } else {
+        Some(super::report::write_diff(diff_root, &outcome, rec, &trace)?)
+    };
+    Ok((outcome, diff))
+}
+
+/// `(metric, old, new)`: `None` = absent, `Some(None)` = never.
+pub type MetricChange = (String, Option<Option<f64>>, Option<Option<f64>>);
+
+/// What blessing changed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlessSummary {
+    pub scenario: String,
+    pub golden_toml: PathBuf,
+    pub golden_mcap: PathBuf,
+    /// No golden existed before.
+    pub created: bool,
+    pub config_changed: bool,
+    /// `(metric, old, new)` of every metric whose value changed, appeared or disappeared
+    /// (`None` = never/absent).
+    pub changed_metrics: Vec<MetricChange>,
+    pub trace_bytes: u64,
+}
+
+/// Write atomically: a temporary file beside `path`, then a rename.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), GoldenError> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| GoldenError::io(parent, e))?;
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(|e| GoldenError::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| GoldenError::io(path, e))
+}
+
+/// Rewrite the golden files of `rec`'s scenario in `dir` from the recording, keeping the old
+/// file's tolerance rules. Refused when `CI` is set: golden files change only by a reviewed
+/// commit, never by the machine that checks them.
+pub fn bless(dir: &Path, rec: &Recording) -> Result<BlessSummary, GoldenError> {
+    if in_ci() {
+        return Err(GoldenError::BlessRefused);
+    }
+    write_golden(dir, rec)
+}
+
+/// The writing half of [`bless`], without the CI policy (for golden files outside the
+/// repository, e.g. a test's scratch directory).
+pub fn write_golden(dir: &Path, rec: &Recording) -> Result<BlessSummary, GoldenError> {
+    let (toml_path, mcap_path) = file::paths(dir, &rec.scenario);
+    let old = if toml_path.exists() {
+        // A malformed old file is an error: its tolerance rules would be lost silently.
+        Some(GoldenMetrics::load(&toml_path)?)
+    } else {
+        None
+    };
+    let metrics = file::flatten_metrics(&rec.result.metrics);
+    let every = TRACE_EVERY_STEPS;
+    let header = GoldenHeader {
+        scenario: rec.scenario.clone(),
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        config_sha256: rec.config_sha256.clone(),
+        status: rec.result.status.clone(),
+        steps: rec.result.steps as u64,
+        trace: mcap_path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        trace_every_steps: every,
+        trace_rate_hz: 1.0 / (every as f64 * rec.step_s),
+    };
+    let golden = GoldenMetrics {
+        header,
+        metrics: metrics.clone(),
+        tolerances: old
+            .as_ref()
+            .map_or_else(ToleranceRules::default, |o| o.tolerances.clone()),
+    };
+    let trace = file::decimated_trace(&rec.file, every)?;
+    write_atomic(&mcap_path, &trace)?;
+    write_atomic(&toml_path, golden.to_toml().as_bytes())?;
+    let empty = BTreeMap::new();
+    let old_metrics = old.as_ref().map_or(&empty, |o| &o.metrics);
+    let mut changed = Vec::new();
+    for (k, v) in &metrics {
+        match old_metrics.get(k) {
+            Some(o) if same(*o, *v) => {}
+            o => changed.push((k.clone(), o.copied(), Some(*v))),
+        }
+    }
+    for (k, o) in old_metrics {
+        if !metrics.contains_key(k) {
+            changed.push((k.clone(), Some(*o), None));
+        }
+    }
+    Ok(BlessSummary {
+        scenario: rec.scenario.clone(),
+        golden_toml: toml_path,
+        golden_mcap: mcap_path,
+        created: old.is_none(),
+        config_changed: old
+            .as_ref()
+            .is_some_and(|o| o.header.config_sha256 != rec.config_sha256),
+        changed_metrics: changed,
+        trace_bytes: trace.len() as u64,
+    })
+}
+
+fn same(a: Option<f64>, b: Option<f64>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(x), Some(y)) => x == y || (x.is_nan() && y.is_nan()),
+        _ => false,
+    }
+}
