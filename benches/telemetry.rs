@@ -1,1 +1,55 @@
-fn main() {}
+//! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
+//! every channel of every step logged to MCAP (zstd chunks, single-threaded compression as in
+//! campaigns, one simulation per core), into memory and into a file. Target: logged ≤ 3× the
+//! unlogged run; file ≤ 8 MB (printed once).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use flightbench::sim::runner::run_scenario;
+use flightbench::sim::scenario::Scenario;
+use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
+use std::hint::black_box;
+use std::io::Cursor;
+
+fn logged_to_memory(sc: &Scenario, prov: &Provenance, options: McapOptions) -> usize {
+    let mut sink = McapSink::new(Cursor::new(Vec::with_capacity(8 << 20)), sc, prov, options)
+        .expect("sink");
+    let result = run_scenario(sc, &mut [&mut sink]).expect("run");
+    let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).expect("finish");
+    out.into_inner().len()
+}
+
+fn telemetry_benches(c: &mut Criterion) {
+    let sc = Scenario::load("herbst-case1", &[]).expect("built-in scenario");
+    let prov = Provenance::of_scenario(&sc);
+    let single = McapOptions {
+        compression_threads: 0,
+        ..McapOptions::default()
+    };
+    let size = logged_to_memory(&sc, &prov, single);
+    eprintln!(
+        "telemetry: herbst-case1 30 s file size {size} bytes ({:.2} MB)",
+        size as f64 / 1e6
+    );
+    let mut group = c.benchmark_group("telemetry");
+    group.sample_size(20);
+    group.bench_function("herbst_case1_30s_unlogged", |b| {
+        b.iter(|| black_box(run_scenario(&sc, &mut []).expect("run").steps))
+    });
+    group.bench_function("herbst_case1_30s_mcap_memory", |b| {
+        b.iter(|| black_box(logged_to_memory(&sc, &prov, single)))
+    });
+    let dir = std::env::temp_dir().join(format!("flightbench-bench-{}", std::process::id()));
+    let path = dir.join("herbst-case1.mcap");
+    group.bench_function("herbst_case1_30s_mcap_file", |b| {
+        b.iter(|| {
+            let mut sink = McapSink::create(&path, true, &sc, &prov, single).expect("sink");
+            let result = run_scenario(&sc, &mut [&mut sink]).expect("run");
+            black_box(sink.finish_file(&RunEnd::of(&result), &path).expect("finish"))
+        })
+    });
+    group.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, telemetry_benches);
+criterion_main!(benches);

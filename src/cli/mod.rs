@@ -4,6 +4,7 @@
 mod demo;
 mod paper;
 mod run;
+mod telemetry;
 mod trim;
 
 use clap::{Parser, Subcommand};
@@ -30,8 +31,13 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// List the built-in scenarios.
     List,
-    /// Run one scenario and print its metrics.
+    /// Run one scenario and print its metrics (with `--mcap PATH`, log every channel).
     Run(run::RunArgs),
+    /// Validate an MCAP file (CRCs, indexes, every message decoded) and print its contents
+    /// like `mcap info`.
+    Inspect(telemetry::InspectArgs),
+    /// Export chosen message paths of an MCAP file to CSV.
+    Export(telemetry::ExportArgs),
     /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
     Paper(paper::PaperArgs),
 }
@@ -67,6 +73,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),
         Command::Paper(args) => paper::run(&args),
+        Command::Inspect(args) => telemetry::inspect(&args),
+        Command::Export(args) => telemetry::export(&args),
     }
 }
 

@@ -1,8 +1,13 @@
 //! `flightbench run` and `flightbench list`.
 
+use anyhow::Context as _;
 use flightbench::metrics::MetricReport;
-use flightbench::sim::runner::{run_scenario, RunResult};
+use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
 use flightbench::sim::scenario::Scenario;
+use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -15,6 +20,12 @@ pub struct RunArgs {
     /// Print one JSON object (`scenario`, `status`, `metrics`, `wall_s`) instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Log every channel of the run to this MCAP file (parent directories are created).
+    #[arg(long, value_name = "PATH")]
+    pub mcap: Option<PathBuf>,
+    /// Replace an existing MCAP file.
+    #[arg(long, requires = "mcap")]
+    pub force: bool,
 }
 
 pub fn list() -> anyhow::Result<i32> {
@@ -33,13 +44,47 @@ pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
 
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     let sc = Scenario::load(&args.scenario, &args.overrides)?;
-    let result = run_scenario(&sc, &mut [])?;
+    let result = match &args.mcap {
+        Some(path) => run_logged(&sc, path, args.force)?,
+        None => run_scenario(&sc, &mut [])?,
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&json_view(&result))?);
     } else {
         print_table(&result);
     }
     Ok(if result.is_ok() { 0 } else { 1 })
+}
+
+/// Run with every channel logged to `path`. Ctrl-C ends the run early as an interrupted run;
+/// the file is finished in every case and names how the run ended.
+fn run_logged(sc: &Scenario, path: &Path, force: bool) -> anyhow::Result<RunResult> {
+    let provenance = Provenance::of_scenario(sc);
+    let mut sink = McapSink::create(path, force, sc, &provenance, McapOptions::default())?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    // Without a handler (e.g. one is already installed) Ctrl-C simply ends the process.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let result = run_scenario_until(sc, &mut [&mut sink], Some(&stop));
+    let end = match &result {
+        Ok(r) => RunEnd::of(r),
+        Err(e) => RunEnd::Failed(e.to_string()),
+    };
+    let summary = sink
+        .finish_file(&end, path)
+        .with_context(|| format!("writing {}", path.display()))?;
+    let result = result?;
+    let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "wrote {}: {} samples, {} messages on {} topics, {} chunks, {:.2} MB",
+        path.display(),
+        summary.samples,
+        summary.message_count,
+        summary.messages.len(),
+        summary.chunk_count,
+        size as f64 / 1e6
+    );
+    Ok(result)
 }
 
 /// The JSON contract of `run --json`: `scenario`, `status`, `metrics`, `wall_s` (+ details).

@@ -212,6 +212,8 @@ impl StepMessages {
             slot.position_deg = deg(x.delta[i]);
             slot.position_rad = x.delta[i];
             slot.rate_deg_s = deg(e.dx.delta[i]);
+            slot.u_c_dot_rad_s = c.u_c_dot[i];
+            slot.rate_rad_s = e.dx.delta[i];
             slot.mag_limit_deg = deg(af.act_mag_limit[i]);
             slot.rate_limit_deg_s = deg(af.act_rate_limit[i]);
             (slot.mag_saturated, slot.rate_saturated) = flags[i];

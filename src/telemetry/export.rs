@@ -154,27 +154,26 @@ fn number(v: &Value) -> Option<f64> {
 /// The value of a checked path in one decoded message; `None` when an index is past the end
 /// or an optional field is absent.
 pub fn value_at(msg: &DynamicMessage, path: &MessagePath) -> Option<f64> {
-    let mut current = msg.clone();
-    let n = path.segments.len();
-    for (k, seg) in path.segments.iter().enumerate() {
-        let field: FieldDescriptor = current.descriptor().get_field_by_name(&seg.field)?;
-        if field.supports_presence() && !current.has_field(&field) && !field.is_list() {
-            if matches!(field.kind(), Kind::Message(_)) || k + 1 == n {
-                return None;
-            }
-        }
-        let value = current.get_field(&field);
-        let value = match (seg.index, value.as_ref()) {
-            (Some(i), Value::List(items)) => items.get(i)?.clone(),
-            (None, v) => v.clone(),
-            _ => return None,
-        };
-        if k + 1 == n {
-            return number(&value);
-        }
-        current = value.as_message()?.clone();
+    walk(msg, &path.segments)
+}
+
+fn walk(msg: &DynamicMessage, segments: &[Segment]) -> Option<f64> {
+    let (seg, rest) = segments.split_first()?;
+    let field: FieldDescriptor = msg.descriptor().get_field_by_name(&seg.field)?;
+    if !field.is_list() && field.supports_presence() && !msg.has_field(&field) {
+        return None;
     }
-    None
+    let value = msg.get_field(&field);
+    let value: &Value = match (seg.index, value.as_ref()) {
+        (Some(i), Value::List(items)) => items.get(i)?,
+        (None, v) => v,
+        _ => return None,
+    };
+    if rest.is_empty() {
+        number(value)
+    } else {
+        walk(value.as_message()?, rest)
+    }
 }
 
 /// All `(log_time_ns, value)` of one path, in file order.
@@ -197,8 +196,8 @@ pub fn read_path(file: &McapFile, path: &MessagePath) -> Result<Vec<(u64, Option
 /// the shortest representation that reads back to the same `f64`.
 pub fn write_csv(file: &McapFile, paths: &[MessagePath], out: &mut dyn Write) -> Result<u64, TelemetryError> {
     let mut rows: BTreeMap<u64, Vec<Option<f64>>> = BTreeMap::new();
-    for (j, p) in paths.iter().enumerate() {
-        for (t, v) in read_path(file, p)? {
+    for (j, series) in read_paths(file, paths)?.into_iter().enumerate() {
+        for (t, v) in series {
             let row = rows.entry(t).or_insert_with(|| vec![None; paths.len()]);
             row[j] = v;
         }
@@ -223,4 +222,37 @@ pub fn write_csv(file: &McapFile, paths: &[MessagePath], out: &mut dyn Write) ->
         writeln!(out, "{line}").map_err(io)?;
     }
     Ok(rows.len() as u64)
+}
+
+/// [`read_path`] for several paths at once, decoding each message once: one series per path,
+/// in the order given.
+pub fn read_paths(
+    file: &McapFile,
+    paths: &[MessagePath],
+) -> Result<Vec<Vec<(u64, Option<f64>)>>, TelemetryError> {
+    let mut by_topic: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+    for (j, p) in paths.iter().enumerate() {
+        by_topic.entry(p.topic.as_str()).or_default().push(j);
+    }
+    let mut out = vec![Vec::new(); paths.len()];
+    for (topic, js) in by_topic {
+        let channel = file
+            .channel_id(topic)
+            .ok_or_else(|| TelemetryError::UnknownTopic {
+                path: paths[js[0]].text.clone(),
+                topic: topic.to_string(),
+                available: file.topics().join(", "),
+            })?;
+        let desc = file.descriptor(channel)?;
+        for &j in &js {
+            check_path(&paths[j], &desc)?;
+        }
+        for m in file.messages_on(channel) {
+            let msg = file.decode(&desc, m)?;
+            for &j in &js {
+                out[j].push((m.log_time, value_at(&msg, &paths[j])));
+            }
+        }
+    }
+    Ok(out)
 }

@@ -113,3 +113,62 @@ pub fn all() -> Vec<TopicInfo> {
         foxglove_topic::<foxglove::messages::Log>(LOG, "foxglove.Log", false),
     ]
 }
+
+/// The message path of every state of the closed-loop state vector (MODEL.md §7), in vector
+/// order: plant states 0–24, then the controller's 95 (`control::layout`). Each path's logged
+/// value is the state itself, in SI units, bit for bit.
+pub fn state_vector_paths() -> Vec<String> {
+    use crate::model::airframe::ACTUATOR_NAMES as ACTUATORS;
+    fn push_n(p: &mut Vec<String>, base: &str, n: usize) {
+        for i in 0..n {
+            p.push(format!("{base}[{i}]"));
+        }
+    }
+    let mut p: Vec<String> = Vec::with_capacity(crate::sim::closed_loop::N_CLOSED);
+    for f in [
+        "vt_m_s",
+        "alpha_rad",
+        "beta_rad",
+        "p_rad_s",
+        "q_rad_s",
+        "r_rad_s",
+        "q0",
+        "q1",
+        "q2",
+        "q3",
+        "north_m",
+        "east_m",
+        "altitude_m",
+    ] {
+        p.push(format!("{PLANT_STATE}.{f}"));
+    }
+    push_n(&mut p, &format!("{PLANT_AERO}.true_eta"), 5);
+    for a in ACTUATORS {
+        p.push(format!("{PLANT_ACTUATORS}.{a}.position_rad"));
+    }
+    let obs = CONTROL_OBSERVER;
+    push_n(&mut p, &format!("{obs}.sigma_hat_rad"), 2);
+    push_n(&mut p, &format!("{obs}.omega_hat_rad_s"), 3);
+    push_n(&mut p, &format!("{obs}.phi0"), 5);
+    push_n(&mut p, &format!("{obs}.wbar1"), 10);
+    push_n(&mut p, &format!("{obs}.wbar2"), 15);
+    push_n(&mut p, &format!("{obs}.wbar1_dot"), 10);
+    push_n(&mut p, &format!("{obs}.wbar2_dot"), 15);
+    push_n(&mut p, &format!("{CONTROL_ESTIMATOR}.phi1"), 3);
+    push_n(&mut p, &format!("{CONTROL_ESTIMATOR}.phi2"), 3);
+    push_n(&mut p, &format!("{REFERENCE}.omega_bar_r_rad_s"), 2);
+    push_n(&mut p, &format!("{REFERENCE}.omega_bar_r_dot_rad_s2"), 2);
+    for a in ACTUATORS {
+        p.push(format!("{PLANT_ACTUATORS}.{a}.u_c_rad"));
+    }
+    for a in ACTUATORS {
+        p.push(format!("{PLANT_ACTUATORS}.{a}.u_c_dot_rad_s"));
+    }
+    push_n(&mut p, &format!("{CONTROL_BACKSTEPPING}.xi1_rad"), 2);
+    push_n(&mut p, &format!("{CONTROL_BACKSTEPPING}.xi2_rad_s"), 3);
+    push_n(&mut p, &format!("{REFERENCE}.sigma_r_rad"), 2);
+    p.push(format!("{REFERENCE}.ps_r_rad_s"));
+    push_n(&mut p, &format!("{REFERENCE}.sigma_r_dot_rad_s"), 2);
+    p.push(format!("{REFERENCE}.ps_r_dot_rad_s2"));
+    p
+}

@@ -18,7 +18,6 @@ use crate::sim::runner::{metric_sample, RunResult, Sink};
 use crate::sim::scenario::Scenario;
 use foxglove::messages::log::Level;
 use mcap::records::MessageHeader;
-use prost::Message as _;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;

@@ -1,0 +1,385 @@
+//! Round trip through an MCAP file: a Herbst run is written with every channel, read back with
+//! the `mcap` crate (CRC-validated) and decoded with the schemas embedded in the file; every
+//! state of the closed-loop vector and a broad set of algebraic signals equal the in-memory
+//! values bit for bit, and the file is complete also when the run diverges or is interrupted.
+
+use flightbench::metrics::MomentEffectiveness;
+use flightbench::sim::closed_loop::{Frame, N_CLOSED};
+use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
+use flightbench::sim::scenario::Scenario;
+use flightbench::telemetry::convert::{enu_flu_quaternion, time_ns};
+use flightbench::telemetry::export::{read_paths, MessagePath};
+use flightbench::telemetry::read::{read_file, McapFile};
+use flightbench::telemetry::topics::{self, N_STEP_TOPICS};
+use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd, WriteSummary};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+fn out_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("telemetry_round_trip")
+        .join(name)
+}
+
+struct Logged {
+    scenario: Scenario,
+    frames: Vec<Frame>,
+    result: RunResult,
+    summary: WriteSummary,
+    file: McapFile,
+}
+
+/// Run `name` with `overrides`, logging to a file and recording every frame in memory; `stop_after`
+/// interrupts the run after that many samples.
+fn logged_run(name: &str, overrides: &[&str], file_name: &str, stop_after: Option<usize>) -> Logged {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let sc = Scenario::load(name, &overrides).expect("scenario");
+    let path = out_path(file_name);
+    let mut sink = McapSink::create(
+        &path,
+        true,
+        &sc,
+        &Provenance::of_scenario(&sc),
+        McapOptions::default(),
+    )
+    .expect("create file");
+    let stop = AtomicBool::new(false);
+    let mut frames: Vec<Frame> = Vec::with_capacity(6001);
+    let mut recorder = |f: &Frame| {
+        frames.push(*f);
+        if stop_after.is_some_and(|n| frames.len() >= n) {
+            stop.store(true, Ordering::Relaxed);
+        }
+    };
+    let result = run_scenario_until(&sc, &mut [&mut sink, &mut recorder], Some(&stop)).expect("run");
+    let summary = sink.finish_file(&RunEnd::of(&result), &path).expect("finish");
+    let file = read_file(&path).expect("read back");
+    Logged {
+        scenario: sc,
+        frames,
+        result,
+        summary,
+        file,
+    }
+}
+
+fn paths(texts: &[String]) -> Vec<MessagePath> {
+    texts
+        .iter()
+        .map(|t| MessagePath::parse(t).expect("path parses"))
+        .collect()
+}
+
+/// Assert that `path` logs `expect(frame)` bit for bit at every sample.
+fn assert_series_bit_exact(
+    what: &str,
+    series: &[(u64, Option<f64>)],
+    frames: &[Frame],
+    expect: impl Fn(&Frame) -> f64,
+) {
+    assert_eq!(series.len(), frames.len(), "{what}: one value per sample");
+    for (k, ((t, v), f)) in series.iter().zip(frames).enumerate() {
+        assert_eq!(*t, time_ns(f.t_s), "{what}: log time of sample {k}");
+        let v = v.unwrap_or_else(|| panic!("{what}: no value at sample {k}"));
+        let e = expect(f);
+        assert!(
+            v.to_bits() == e.to_bits(),
+            "{what} at t = {} s (sample {k}): file {v:e}, memory {e:e}",
+            f.t_s
+        );
+    }
+}
+
+/// The last `/log` message's text and level.
+fn last_log(file: &McapFile) -> (String, i32) {
+    let last = file.messages.last().expect("messages");
+    let log = file.channel_id(topics::LOG).unwrap();
+    assert_eq!(last.channel_id, log, "the file ends with a /log record");
+    let desc = file.descriptor(log).unwrap();
+    let msg = file.decode(&desc, last).unwrap();
+    let text = msg
+        .get_field_by_name("message")
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap();
+    let level = msg
+        .get_field_by_name("level")
+        .and_then(|v| v.as_enum_number())
+        .unwrap();
+    (text, level)
+}
+
+#[test]
+fn herbst_run_round_trips_bit_for_bit() {
+    let run = logged_run("herbst-case1", &[], "herbst-case1.mcap", None);
+    let (frames, file, sc) = (&run.frames, &run.file, &run.scenario);
+    let samples = frames.len() as u64;
+    assert!(run.result.is_ok(), "{}", run.result.status);
+    assert_eq!(run.result.steps, 6000);
+    assert_eq!(samples, 6001, "t = 0 and after each of the 6000 steps");
+    assert_eq!(run.summary.samples, samples);
+
+    // Counts: every per-step topic holds one message per sample.
+    let s = &file.statistics;
+    assert_eq!(s.message_count, run.summary.message_count);
+    let all = topics::all();
+    assert_eq!(all.iter().filter(|t| t.every_step).count(), N_STEP_TOPICS);
+    let mut per_step_total = 0;
+    for t in &all {
+        let id = file.channel_id(t.topic).expect("topic in file");
+        let n = s.channel_message_counts.get(&id).copied().unwrap_or(0);
+        if t.every_step {
+            assert_eq!(n, samples, "{} messages", t.topic);
+            per_step_total += n;
+        } else {
+            assert!(n > 0, "{} has messages", t.topic);
+        }
+        let schema = &file.schemas[&file.channels[&id].schema_id];
+        assert_eq!(schema.name, t.schema_name);
+        assert_eq!(schema.encoding, "protobuf");
+        assert_eq!(file.channels[&id].message_encoding, "protobuf");
+        // A complete descriptor set (all imports resolve) without source info.
+        let pool = prost_reflect::DescriptorPool::decode(schema.data.as_slice()).unwrap();
+        assert!(pool.get_message_by_name(&schema.name).is_some());
+        for fd in pool.file_descriptor_protos() {
+            assert!(fd.source_code_info.is_none(), "{}: source info", fd.name());
+        }
+    }
+    assert_eq!(per_step_total, samples * N_STEP_TOPICS as u64);
+    assert_eq!(file.decode_all().unwrap(), s.message_count);
+
+    // Time: log_time = publish_time = simulation time in ns; end at 30 s.
+    for m in &file.messages {
+        assert_eq!(m.log_time, m.publish_time);
+    }
+    assert_eq!(s.message_start_time, 0);
+    assert_eq!(s.message_end_time, 30_000_000_000);
+
+    // Chunks: zstd, indexed.
+    assert!(!file.chunk_indexes.is_empty());
+    assert!(file.chunk_indexes.iter().all(|c| c.compression == "zstd"));
+    assert!(file.message_index_count > 0);
+    assert!(
+        file.file_size <= 8_000_000,
+        "file of the 30 s Herbst run: {} bytes > 8 MB",
+        file.file_size
+    );
+
+    // Every state of the closed-loop vector, bit for bit.
+    let state_paths = topics::state_vector_paths();
+    assert_eq!(state_paths.len(), N_CLOSED);
+    let series = read_paths(file, &paths(&state_paths)).unwrap();
+    for (i, (p, sr)) in state_paths.iter().zip(&series).enumerate() {
+        assert_series_bit_exact(&format!("state {i} `{p}`"), sr, frames, |f| f.state[i]);
+    }
+
+    // Algebraic signals of plant and controller, bit for bit.
+    let af = sc.airframe.clone();
+    let truth = sc.spec.uncertainty;
+    let moments = move |f: &Frame, u: &[f64; 7]| {
+        MomentEffectiveness::new(&af, f.plant.qs_n, f.scheduled.thrust_n, &f.plant.control).moments(u)
+    };
+    type Get = Box<dyn Fn(&Frame) -> f64>;
+    let m2 = moments.clone();
+    let checks: Vec<(&str, Get)> = vec![
+        ("/plant/state.alpha_deg", Box::new(|f| f.plant_state.alpha.to_degrees())),
+        ("/plant/state.ps_rad_s", Box::new(|f| f.plant.omega_s[0])),
+        ("/plant/state.rs_dot_rad_s2", Box::new(|f| f.plant.omega_s_dot[2])),
+        ("/plant/state.theta_deg", Box::new(|f| f.plant.euler[1].to_degrees())),
+        ("/plant/state.mach", Box::new(|f| f.plant.mach)),
+        ("/plant/state.qbar_pa", Box::new(|f| f.plant.qbar)),
+        ("/plant/state.load_factor", Box::new(|f| f.plant.load_factor)),
+        ("/plant/state.gamma_deg", Box::new(|f| f.plant.gamma.to_degrees())),
+        ("/plant/state.chi_deg", Box::new(|f| f.plant.chi.to_degrees())),
+        ("/plant/state.down_dot_m_s", Box::new(|f| f.plant.ned_velocity[2])),
+        ("/plant/aero.cm", Box::new(|f| f.plant.coeffs[4])),
+        ("/plant/aero.cz_bar", Box::new(|f| f.plant.nominal.cz)),
+        ("/plant/aero.cl_da_per_rad", Box::new(|f| f.plant.control.cl_da)),
+        ("/plant/aero.true_eta_dot_per_s[3]", Box::new(|f| f.plant.dx.eta[3])),
+        ("/plant/aero.true_theta2[1]", Box::new(move |_| truth.theta2()[1])),
+        ("/plant/aero.aero_moment_nm[1]", Box::new(|f| f.plant.aero_moment[1])),
+        ("/plant/actuators.de.u_d_rad", Box::new(|f| f.control.u_d[1])),
+        ("/plant/actuators.dyl.rate_rad_s", Box::new(|f| f.plant.dx.delta[3])),
+        ("/plant/propulsion.thrust_per_engine_n", Box::new(|f| f.scheduled.thrust_n)),
+        ("/plant/propulsion.thrust_moment_nm[2]", Box::new(|f| f.plant.thrust_moment[2])),
+        ("/reference.alpha_cmd_rad", Box::new(|f| f.scheduled.commands.alpha_d)),
+        ("/reference.ps_cmd_rad_s", Box::new(|f| f.scheduled.commands.ps_d)),
+        ("/reference.omega_bar_d_rad_s[1]", Box::new(|f| f.control.omega_bar_d[1])),
+        ("/control/observer.z1_rad[0]", Box::new(|f| f.control.z1[0])),
+        ("/control/observer.z2_rad_s[2]", Box::new(|f| f.control.z2[2])),
+        ("/control/observer.eta_hat[3]", Box::new(|f| f.control.eta_hat[3])),
+        ("/control/observer.eta_hat_used[4]", Box::new(|f| f.control.eta_hat_used[4])),
+        ("/control/estimator.theta1_hat[2]", Box::new(|f| f.control.theta1_hat[2])),
+        ("/control/estimator.theta2_hat[1]", Box::new(|f| f.control.theta2_hat[1])),
+        ("/control/backstepping.e1_rad[0]", Box::new(|f| f.control.e1[0])),
+        ("/control/backstepping.e2_rad_s[1]", Box::new(|f| f.control.e2[1])),
+        ("/control/backstepping.eps2_rad_s[2]", Box::new(|f| f.control.eps2[2])),
+        ("/control/backstepping.v_rad_s2[1]", Box::new(|f| f.control.v[1])),
+        ("/control/backstepping.surface_weight", Box::new(|f| f.control.w_s)),
+        ("/control/backstepping.f2[0]", Box::new(|f| f.control.model.f2[0])),
+        ("/control/backstepping.mc_nm", Box::new(move |f| moments(f, &f.control.u_c)[1])),
+        ("/control/backstepping.moment_ud_nm[2]", Box::new(move |f| m2(f, &f.control.u_d)[2])),
+        ("/control/manifold.w_eta_tilde_norm", Box::new(|f| f.manifold.r_w)),
+        ("/control/manifold.r_d2_rad_s2", Box::new(|f| f.manifold.r_d2)),
+        ("/control/manifold.w2_eta_tilde_rad_s2[1]", Box::new(|f| f.manifold.w2_eta_tilde[1])),
+        ("/control/manifold.d1_theta1_tilde_rad_s[0]", Box::new(|f| f.manifold.d1_theta1_tilde[0])),
+        ("/control/manifold.theta2_tilde[1]", Box::new(|f| f.manifold.theta2_tilde[1])),
+        ("/tf.translation.x", Box::new(|f| f.plant_state.east)),
+        ("/tf.translation.z", Box::new(|f| f.plant_state.h)),
+        ("/tf.rotation.w", Box::new(|f| enu_flu_quaternion(&f.plant_state.quat)[0])),
+    ];
+    let texts: Vec<String> = checks.iter().map(|(p, _)| p.to_string()).collect();
+    let series = read_paths(file, &paths(&texts)).unwrap();
+    for ((p, get), sr) in checks.iter().zip(&series) {
+        assert_series_bit_exact(p, sr, frames, get);
+    }
+
+    // The running metrics end at the run's reported metrics.
+    let ends = read_paths(
+        file,
+        &paths(&[
+            "/metrics.rmse_deg".into(),
+            "/metrics.ec_j".into(),
+            "/metrics.samples".into(),
+            "/metrics.dyl.episodes".into(),
+        ]),
+    )
+    .unwrap();
+    let last = |j: usize| ends[j].last().unwrap().1.unwrap();
+    let m = &run.result.metrics;
+    assert_eq!(last(0).to_bits(), m.rmse_deg.to_bits());
+    assert_eq!(last(1).to_bits(), m.ec_j.to_bits());
+    assert_eq!(last(2), samples as f64);
+    assert_eq!(last(3), m.actuators.entries()[3].1.sat_episodes as f64);
+
+    // Provenance and attachments.
+    let prov = Provenance::of_scenario(sc);
+    let (name, meta) = &file.metadata[0];
+    assert_eq!(name, "flightbench.provenance");
+    assert_eq!(meta["scenario"], "herbst-case1");
+    assert_eq!(meta["config_sha256"], prov.config_hash());
+    assert_eq!(meta["crate_version"], env!("CARGO_PKG_VERSION"));
+    assert!(meta["controller"].starts_with("ncea"), "{}", meta["controller"]);
+    let scenario_toml = file
+        .attachments
+        .iter()
+        .find(|a| a.name == "scenario.toml")
+        .unwrap();
+    assert_eq!(scenario_toml.data, sc.resolved_toml.as_bytes());
+    assert!(file.attachments.iter().any(|a| a.name == "airframe.toml"));
+
+    // The file ends with a foxglove.Log record saying how the run ended.
+    let (text, level) = last_log(file);
+    assert!(text.starts_with("run completed"), "{text}");
+    assert_eq!(level, 2, "INFO");
+}
+
+#[test]
+fn a_diverging_run_leaves_a_complete_file_that_says_why() {
+    let run = logged_run(
+        "herbst-case1",
+        &["controller.gamma1=1e6"],
+        "diverged.mcap",
+        None,
+    );
+    let d = run.result.divergence.as_ref().expect("must diverge");
+    // Complete and indexed: read_file checks footer, statistics and chunk indexes.
+    let file = &run.file;
+    assert!(!file.chunk_indexes.is_empty());
+    assert_eq!(file.decode_all().unwrap(), file.statistics.message_count);
+    let (text, level) = last_log(file);
+    assert!(text.contains("diverged at t = "), "{text}");
+    assert!(text.contains(&format!("{:.3}", d.t_s)), "{text} vs {d}");
+    assert_eq!(level, 4, "ERROR");
+    // Every sample up to the divergence is there.
+    let n = file
+        .statistics
+        .channel_message_counts
+        .get(&file.channel_id(topics::PLANT_STATE).unwrap())
+        .copied()
+        .unwrap();
+    assert_eq!(n, run.frames.len() as u64);
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_complete_file_that_says_why() {
+    let run = logged_run("herbst-case1", &[], "interrupted.mcap", Some(400));
+    assert!(run.result.interrupted);
+    let file = &run.file;
+    assert_eq!(file.decode_all().unwrap(), file.statistics.message_count);
+    let (text, level) = last_log(file);
+    assert!(text.contains("interrupted at t = "), "{text}");
+    assert_eq!(level, 3, "WARNING");
+    let n = file
+        .statistics
+        .channel_message_counts
+        .get(&file.channel_id(topics::PLANT_STATE).unwrap())
+        .copied()
+        .unwrap();
+    assert_eq!(n, 400);
+    assert_eq!(run.summary.samples, 400);
+}
+
+#[test]
+fn saturation_and_blend_out_events_are_logged() {
+    // herbst-saturation: the yaw nozzles sit at their ±20° limit for a while; the Herbst
+    // manoeuvre pitches above 55°, where the surfaces are blended out.
+    let sc = Scenario::load("herbst-saturation", &[]).unwrap();
+    let mut sink = McapSink::new(
+        std::io::Cursor::new(Vec::new()),
+        &sc,
+        &Provenance::of_scenario(&sc),
+        McapOptions::default(),
+    )
+    .unwrap();
+    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).unwrap();
+    let file = flightbench::telemetry::read::read_bytes(
+        std::path::Path::new("herbst-saturation.mcap"),
+        &out.into_inner(),
+    )
+    .unwrap();
+    let log = file.channel_id(topics::LOG).unwrap();
+    let desc = file.descriptor(log).unwrap();
+    let texts: Vec<String> = file
+        .messages_on(log)
+        .map(|m| {
+            file.decode(&desc, m)
+                .unwrap()
+                .get_field_by_name("message")
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap()
+        })
+        .collect();
+    let has = |s: &str| texts.iter().any(|t| t.contains(s));
+    assert!(has("saturation start: dyl"), "{texts:#?}");
+    assert!(has("saturation end: dyl"), "{texts:#?}");
+    assert!(has("surfaces blended out"), "{texts:#?}");
+    assert!(has("manifold reached"), "{texts:#?}");
+    let n_sat = result.metrics.actuators.entries()[3].1.sat_episodes as usize;
+    let starts = texts
+        .iter()
+        .filter(|t| t.starts_with("saturation start: dyl"))
+        .count();
+    assert_eq!(starts, n_sat, "one start event per saturation episode of dyl");
+}
+
+#[test]
+fn an_existing_file_is_kept_unless_forced() {
+    let sc = Scenario::load("herbst-case1", &[]).unwrap();
+    let path = out_path("exists/kept.mcap");
+    let _ = std::fs::remove_file(&path);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(&path, b"precious").unwrap();
+    let prov = Provenance::of_scenario(&sc);
+    let e = McapSink::create(&path, false, &sc, &prov, McapOptions::default())
+        .err()
+        .expect("refuses");
+    assert!(e.to_string().contains("--force"), "{e}");
+    assert_eq!(std::fs::read(&path).unwrap(), b"precious");
+    let sink = McapSink::create(&path, true, &sc, &prov, McapOptions::default()).unwrap();
+    sink.finish_file(&RunEnd::Failed("nothing run".into()), &path)
+        .unwrap();
+    let file = read_file(&path).unwrap();
+    let (text, _) = last_log(&file);
+    assert_eq!(text, "run failed: nothing run");
+}
