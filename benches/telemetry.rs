@@ -11,10 +11,12 @@ use std::hint::black_box;
 use std::io::Cursor;
 
 fn logged_to_memory(sc: &Scenario, prov: &Provenance, options: McapOptions) -> usize {
-    let mut sink = McapSink::new(Cursor::new(Vec::with_capacity(8 << 20)), sc, prov, options)
-        .expect("sink");
+    let mut sink =
+        McapSink::new(Cursor::new(Vec::with_capacity(8 << 20)), sc, prov, options).expect("sink");
     let result = run_scenario(sc, &mut [&mut sink]).expect("run");
-    let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).expect("finish");
+    let (_, out) = sink
+        .finish_into_inner(&RunEnd::of(&result))
+        .expect("finish");
     out.into_inner().len()
 }
 
@@ -44,7 +46,10 @@ fn telemetry_benches(c: &mut Criterion) {
         b.iter(|| {
             let mut sink = McapSink::create(&path, true, &sc, &prov, single).expect("sink");
             let result = run_scenario(&sc, &mut [&mut sink]).expect("run");
-            black_box(sink.finish_file(&RunEnd::of(&result), &path).expect("finish"))
+            black_box(
+                sink.finish_file(&RunEnd::of(&result), &path)
+                    .expect("finish"),
+            )
         })
     });
     group.finish();

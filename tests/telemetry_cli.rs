@@ -47,8 +47,14 @@ fn run_refuses_to_overwrite_unless_forced() {
     let o = flightbench(&["run", "herbst-case1", "--mcap", s(path)]);
     assert_eq!(o.status.code(), Some(1));
     let err = text(&o.stderr);
-    assert!(err.contains("exists") && err.contains("--force") && err.contains("herbst.mcap"), "{err}");
-    assert!(same(&std::fs::read(path).unwrap(), &before), "file untouched");
+    assert!(
+        err.contains("exists") && err.contains("--force") && err.contains("herbst.mcap"),
+        "{err}"
+    );
+    assert!(
+        same(&std::fs::read(path).unwrap(), &before),
+        "file untouched"
+    );
     let forced = dir().join("forced.mcap");
     std::fs::write(&forced, b"old").unwrap();
     let o = flightbench(&["run", "herbst-case1", "--mcap", s(&forced), "--force"]);
@@ -56,7 +62,10 @@ fn run_refuses_to_overwrite_unless_forced() {
     // Same inputs, same build: the same messages (the summary's record order may differ).
     let (a, b) = (read_file(path).unwrap(), read_file(&forced).unwrap());
     assert_eq!(a.messages.len(), b.messages.len());
-    assert!(a.messages == b.messages, "the forced run logged different messages");
+    assert!(
+        a.messages == b.messages,
+        "the forced run logged different messages"
+    );
 }
 
 #[test]
@@ -134,13 +143,22 @@ fn export_writes_the_chosen_paths_as_csv() {
     assert_eq!(rows.len(), 6001);
     // The row at t = 5 s holds exactly the logged value.
     let file = read_file(herbst_file()).unwrap();
-    let alpha = read_path(&file, &MessagePath::parse("/plant/state.alpha_deg").unwrap()).unwrap();
+    let alpha = read_path(
+        &file,
+        &MessagePath::parse("/plant/state.alpha_deg").unwrap(),
+    )
+    .unwrap();
     let (t, v) = alpha[1000];
     assert_eq!(t, 5_000_000_000);
     let row = rows.iter().find(|r| r[0] == "5000000000").unwrap();
     assert_eq!(row[1], "5");
-    assert_eq!(row[2].parse::<f64>().unwrap().to_bits(), v.unwrap().to_bits());
-    assert!(rows.iter().all(|r| r.len() == 5 && r[2..].iter().all(|c| c.parse::<f64>().is_ok())));
+    assert_eq!(
+        row[2].parse::<f64>().unwrap().to_bits(),
+        v.unwrap().to_bits()
+    );
+    assert!(rows
+        .iter()
+        .all(|r| r.len() == 5 && r[2..].iter().all(|c| c.parse::<f64>().is_ok())));
 }
 
 #[test]
@@ -164,16 +182,48 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
     }
     assert!(!csv.exists(), "no partial CSV");
     // Nested and repeated fields, unknown topics.
-    let o = flightbench(&["export", s(herbst_file()), "--paths", "/plant/actuators.de.pos", "--csv", "-"]);
+    let o = flightbench(&[
+        "export",
+        s(herbst_file()),
+        "--paths",
+        "/plant/actuators.de.pos",
+        "--csv",
+        "-",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o.stderr).contains("position_deg"), "{}", text(&o.stderr));
-    let o = flightbench(&["export", s(herbst_file()), "--paths", "/control/estimator.theta2_hat", "--csv", "-"]);
+    assert!(
+        text(&o.stderr).contains("position_deg"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = flightbench(&[
+        "export",
+        s(herbst_file()),
+        "--paths",
+        "/control/estimator.theta2_hat",
+        "--csv",
+        "-",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o.stderr).contains("theta2_hat[0]"), "{}", text(&o.stderr));
-    let o = flightbench(&["export", s(herbst_file()), "--paths", "/plant/stat.alpha_deg", "--csv", "-"]);
+    assert!(
+        text(&o.stderr).contains("theta2_hat[0]"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = flightbench(&[
+        "export",
+        s(herbst_file()),
+        "--paths",
+        "/plant/stat.alpha_deg",
+        "--csv",
+        "-",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let err = text(&o.stderr);
-    assert!(err.contains("unknown topic `/plant/stat`") && err.contains("/plant/state"), "{err}");
+    assert!(
+        err.contains("unknown topic `/plant/stat`") && err.contains("/plant/state"),
+        "{err}"
+    );
 }
 
 /// `inspect` and `export` on a damaged file: exit 1, an error naming the file, no panic.
@@ -181,14 +231,24 @@ fn assert_clear_failure(path: &Path, expect: &str) {
     let csv = dir().join("damaged.csv");
     for args in [
         vec!["inspect", s(path)],
-        vec!["export", s(path), "--paths", "/plant/state.alpha_deg", "--csv", s(&csv)],
+        vec![
+            "export",
+            s(path),
+            "--paths",
+            "/plant/state.alpha_deg",
+            "--csv",
+            s(&csv),
+        ],
     ] {
         let o = flightbench(&args);
         let err = text(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(err.starts_with("error: "), "{args:?}: {err}");
-        assert!(err.contains(s(path)), "{args:?}: error does not name the file: {err}");
+        assert!(
+            err.contains(s(path)),
+            "{args:?}: error does not name the file: {err}"
+        );
         assert!(err.contains(expect), "{args:?}: `{expect}` not in: {err}");
     }
 }

@@ -84,9 +84,8 @@ fn missing(check: &mut Command) -> Option<String> {
 }
 
 fn skip_or_fail(reader: &str, why: &str) {
-    let msg = format!(
-        "{reader} reader unavailable ({why}); `.ci/run` installs it (pinned versions)"
-    );
+    let msg =
+        format!("{reader} reader unavailable ({why}); `.ci/run` installs it (pinned versions)");
     if std::env::var_os("CI").is_some() {
         panic!("{msg}");
     }
@@ -100,23 +99,25 @@ fn run_reader(mut cmd: Command, reader: &str) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{reader} reader failed:\n{out}\n{err}");
     // The reader states what it verified; the counts must match the Rust writer's.
-    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| {
-        panic!("{reader} reader printed no JSON report ({e}):\n{out}\n{err}")
-    });
+    let v: serde_json::Value = serde_json::from_str(out.trim())
+        .unwrap_or_else(|e| panic!("{reader} reader printed no JSON report ({e}):\n{out}\n{err}"));
     let exp: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(expected).unwrap()).unwrap();
     assert_eq!(v["decoded"], exp["message_count"], "{reader}: {v}");
-    assert_eq!(v["checks_passed"], json!(exp["checks"].as_array().unwrap().len()), "{reader}: {v}");
+    assert_eq!(
+        v["checks_passed"],
+        json!(exp["checks"].as_array().unwrap().len()),
+        "{reader}: {v}"
+    );
     assert_eq!(v["crc_validated"], json!(true), "{reader}: {v}");
 }
 
 #[test]
 fn python_mcap_reader_decodes_every_message() {
     let python = std::env::var("PYTHON").unwrap_or_else(|_| String::from("python3"));
-    if let Some(why) = missing(Command::new(&python).args([
-        "-c",
-        "import mcap, mcap_protobuf, google.protobuf",
-    ])) {
+    if let Some(why) =
+        missing(Command::new(&python).args(["-c", "import mcap, mcap_protobuf, google.protobuf"]))
+    {
         return skip_or_fail("Python", &why);
     }
     let mut cmd = Command::new(&python);
@@ -131,7 +132,12 @@ fn typescript_mcap_reader_decodes_every_message() {
         return skip_or_fail("TypeScript", &format!("node: {why}"));
     }
     for pkg in ["@mcap/core", "@mcap/support"] {
-        if !dir.join("node_modules").join(pkg).join("package.json").is_file() {
+        if !dir
+            .join("node_modules")
+            .join(pkg)
+            .join("package.json")
+            .is_file()
+        {
             return skip_or_fail(
                 "TypeScript",
                 &format!("{pkg} not installed (run `npm ci` in tests/readers)"),

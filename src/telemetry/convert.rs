@@ -111,7 +111,13 @@ fn saturation_slots(m: &mut proto::RunningMetrics) -> [&mut proto::SaturationSta
 impl StepMessages {
     /// Fill every per-step message from `frame`; `metrics` is the MODEL.md §9 report over the
     /// samples up to and including this one, `truth` the scenario's true dC.
-    pub fn fill(&mut self, frame: &Frame, af: &Airframe, truth: &Uncertainty, metrics: &MetricReport) {
+    pub fn fill(
+        &mut self,
+        frame: &Frame,
+        af: &Airframe,
+        truth: &Uncertainty,
+        metrics: &MetricReport,
+    ) {
         let flags = saturation_flags(frame, af);
         self.fill_plant(frame, af, truth, &flags);
         self.fill_control(frame, af);
@@ -393,7 +399,15 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Option<fg::Color> {
     Some(fg::Color { r, g, b, a })
 }
 
-fn cube(x: f64, y: f64, z: f64, sx: f64, sy: f64, sz: f64, c: Option<fg::Color>) -> fg::CubePrimitive {
+fn cube(
+    x: f64,
+    y: f64,
+    z: f64,
+    sx: f64,
+    sy: f64,
+    sz: f64,
+    c: Option<fg::Color>,
+) -> fg::CubePrimitive {
     fg::CubePrimitive {
         pose: Some(fg::Pose {
             position: Some(fg::Vector3 { x, y, z }),
@@ -499,9 +513,18 @@ mod tests {
         let nose = q * nalgebra::Vector3::x();
         let up = q * nalgebra::Vector3::z();
         let left = q * nalgebra::Vector3::y();
-        assert!((nose - nalgebra::Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-12, "{nose}");
-        assert!((up - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-12, "{up}");
-        assert!((left - nalgebra::Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-12, "{left}");
+        assert!(
+            (nose - nalgebra::Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-12,
+            "{nose}"
+        );
+        assert!(
+            (up - nalgebra::Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-12,
+            "{up}"
+        );
+        assert!(
+            (left - nalgebra::Vector3::new(-1.0, 0.0, 0.0)).norm() < 1e-12,
+            "{left}"
+        );
     }
 
     #[test]

@@ -38,14 +38,18 @@ pub enum TelemetryError {
         #[source]
         source: prost::EncodeError,
     },
-    #[error("{path}: schema `{schema}` of topic `{topic}` is not a valid FileDescriptorSet: {reason}")]
+    #[error(
+        "{path}: schema `{schema}` of topic `{topic}` is not a valid FileDescriptorSet: {reason}"
+    )]
     Schema {
         path: PathBuf,
         topic: String,
         schema: String,
         reason: String,
     },
-    #[error("{path}: message {sequence} on topic `{topic}` does not decode as `{schema}`: {reason}")]
+    #[error(
+        "{path}: message {sequence} on topic `{topic}` does not decode as `{schema}`: {reason}"
+    )]
     Decode {
         path: PathBuf,
         topic: String,

@@ -7,7 +7,9 @@
 
 use super::error::TelemetryError;
 use super::read::McapFile;
-use prost_reflect::{DynamicMessage, FieldDescriptor, Kind, MessageDescriptor, ReflectMessage, Value};
+use prost_reflect::{
+    DynamicMessage, FieldDescriptor, Kind, MessageDescriptor, ReflectMessage, Value,
+};
 use std::collections::BTreeMap;
 use std::io::Write;
 
@@ -38,7 +40,10 @@ impl MessagePath {
     pub fn parse(text: &str) -> Result<Self, TelemetryError> {
         let text = text.trim();
         if !text.starts_with('/') {
-            return Err(bad(text, "a path starts with the topic, e.g. `/plant/state`"));
+            return Err(bad(
+                text,
+                "a path starts with the topic, e.g. `/plant/state`",
+            ));
         }
         let (topic, rest) = text
             .split_once('.')
@@ -57,11 +62,7 @@ impl MessagePath {
                     (f, Some(i))
                 }
             };
-            if field.is_empty()
-                || !field
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_')
-            {
+            if field.is_empty() || !field.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
                 return Err(bad(text, "field names are letters, digits and `_`"));
             }
             segments.push(Segment {
@@ -89,17 +90,22 @@ pub fn check_path(path: &MessagePath, desc: &MessageDescriptor) -> Result<(), Te
     let mut d = desc.clone();
     let n = path.segments.len();
     for (k, seg) in path.segments.iter().enumerate() {
-        let field = d.get_field_by_name(&seg.field).ok_or_else(|| TelemetryError::UnknownField {
-            path: path.text.clone(),
-            field: seg.field.clone(),
-            message: d.full_name().to_string(),
-            available: field_list(&d),
-        })?;
+        let field =
+            d.get_field_by_name(&seg.field)
+                .ok_or_else(|| TelemetryError::UnknownField {
+                    path: path.text.clone(),
+                    field: seg.field.clone(),
+                    message: d.full_name().to_string(),
+                    available: field_list(&d),
+                })?;
         let leaf = k + 1 == n;
         if field.is_list() && seg.index.is_none() {
             return Err(TelemetryError::NotNumeric {
                 path: path.text.clone(),
-                reason: format!("`{}` is repeated; pick one value, e.g. `{}[0]`", seg.field, seg.field),
+                reason: format!(
+                    "`{}` is repeated; pick one value, e.g. `{}[0]`",
+                    seg.field, seg.field
+                ),
             });
         }
         if !field.is_list() && seg.index.is_some() {
@@ -177,12 +183,17 @@ fn walk(msg: &DynamicMessage, segments: &[Segment]) -> Option<f64> {
 }
 
 /// All `(log_time_ns, value)` of one path, in file order.
-pub fn read_path(file: &McapFile, path: &MessagePath) -> Result<Vec<(u64, Option<f64>)>, TelemetryError> {
-    let channel = file.channel_id(&path.topic).ok_or_else(|| TelemetryError::UnknownTopic {
-        path: path.text.clone(),
-        topic: path.topic.clone(),
-        available: file.topics().join(", "),
-    })?;
+pub fn read_path(
+    file: &McapFile,
+    path: &MessagePath,
+) -> Result<Vec<(u64, Option<f64>)>, TelemetryError> {
+    let channel = file
+        .channel_id(&path.topic)
+        .ok_or_else(|| TelemetryError::UnknownTopic {
+            path: path.text.clone(),
+            topic: path.topic.clone(),
+            available: file.topics().join(", "),
+        })?;
     let desc = file.descriptor(channel)?;
     check_path(path, &desc)?;
     file.messages_on(channel)
@@ -194,7 +205,11 @@ pub fn read_path(file: &McapFile, path: &MessagePath) -> Result<Vec<(u64, Option
 /// time at which any of the paths' topics has a message (empty cell where a value is absent;
 /// if a topic has several messages at one time, the last one counts). Values are written with
 /// the shortest representation that reads back to the same `f64`.
-pub fn write_csv(file: &McapFile, paths: &[MessagePath], out: &mut dyn Write) -> Result<u64, TelemetryError> {
+pub fn write_csv(
+    file: &McapFile,
+    paths: &[MessagePath],
+    out: &mut dyn Write,
+) -> Result<u64, TelemetryError> {
     let mut rows: BTreeMap<u64, Vec<Option<f64>>> = BTreeMap::new();
     for (j, series) in read_paths(file, paths)?.into_iter().enumerate() {
         for (t, v) in series {

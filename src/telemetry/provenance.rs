@@ -110,7 +110,10 @@ impl Provenance {
         put("crate_version", CRATE_VERSION.to_string());
         put("git_revision", GIT_REVISION.to_string());
         put("config_sha256", self.config_hash());
-        put("time_epoch", String::from("log_time 0 ns = simulation time 0 s"));
+        put(
+            "time_epoch",
+            String::from("log_time 0 ns = simulation time 0 s"),
+        );
         m
     }
 }

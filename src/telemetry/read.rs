@@ -219,12 +219,13 @@ impl McapFile {
 
     /// The message descriptor of a channel, from the file's own schema record.
     pub fn descriptor(&self, channel_id: u16) -> Result<MessageDescriptor, TelemetryError> {
-        let channel = self.channels.get(&channel_id).ok_or_else(|| {
-            TelemetryError::Incomplete {
+        let channel = self
+            .channels
+            .get(&channel_id)
+            .ok_or_else(|| TelemetryError::Incomplete {
                 path: self.path.clone(),
                 what: format!("no channel with id {channel_id}"),
-            }
-        })?;
+            })?;
         let schema_err = |schema: &str, reason: String| TelemetryError::Schema {
             path: self.path.clone(),
             topic: channel.topic.clone(),
@@ -246,8 +247,12 @@ impl McapFile {
         }
         let pool = DescriptorPool::decode(schema.data.as_slice())
             .map_err(|e| schema_err(&schema.name, e.to_string()))?;
-        pool.get_message_by_name(&schema.name)
-            .ok_or_else(|| schema_err(&schema.name, String::from("message not in the descriptor set")))
+        pool.get_message_by_name(&schema.name).ok_or_else(|| {
+            schema_err(
+                &schema.name,
+                String::from("message not in the descriptor set"),
+            )
+        })
     }
 
     /// Messages of one channel, in file order.
@@ -321,11 +326,23 @@ impl std::fmt::Display for Inspection<'_> {
         )?;
         let duration = s.message_end_time.saturating_sub(s.message_start_time);
         writeln!(f, "duration:    {} s", fmt_ns(duration))?;
-        writeln!(f, "start:       {} s (simulation time)", fmt_ns(s.message_start_time))?;
-        writeln!(f, "end:         {} s (simulation time)", fmt_ns(s.message_end_time))?;
+        writeln!(
+            f,
+            "start:       {} s (simulation time)",
+            fmt_ns(s.message_start_time)
+        )?;
+        writeln!(
+            f,
+            "end:         {} s (simulation time)",
+            fmt_ns(s.message_end_time)
+        )?;
         let mut compression: BTreeMap<&str, (usize, u64, u64)> = BTreeMap::new();
         for c in &file.chunk_indexes {
-            let name = if c.compression.is_empty() { "none" } else { c.compression.as_str() };
+            let name = if c.compression.is_empty() {
+                "none"
+            } else {
+                c.compression.as_str()
+            };
             let e = compression.entry(name).or_default();
             e.0 += 1;
             e.1 += c.compressed_size;
@@ -333,7 +350,11 @@ impl std::fmt::Display for Inspection<'_> {
         }
         writeln!(f, "chunks:      {} (CRCs validated)", s.chunk_count)?;
         for (name, (n, comp, uncomp)) in compression {
-            let ratio = if uncomp > 0 { comp as f64 / uncomp as f64 } else { 1.0 };
+            let ratio = if uncomp > 0 {
+                comp as f64 / uncomp as f64
+            } else {
+                1.0
+            };
             writeln!(
                 f,
                 "  {name}: [{n}/{} chunks] [{uncomp} → {comp} bytes, {:.1}%]",
@@ -343,10 +364,19 @@ impl std::fmt::Display for Inspection<'_> {
         }
         writeln!(f, "channels:")?;
         let dur_s = duration as f64 * 1e-9;
-        let width = file.channels.values().map(|c| c.topic.len()).max().unwrap_or(0);
+        let width = file
+            .channels
+            .values()
+            .map(|c| c.topic.len())
+            .max()
+            .unwrap_or(0);
         for (id, c) in &file.channels {
             let count = s.channel_message_counts.get(id).copied().unwrap_or(0);
-            let rate = if dur_s > 0.0 { count as f64 / dur_s } else { 0.0 };
+            let rate = if dur_s > 0.0 {
+                count as f64 / dur_s
+            } else {
+                0.0
+            };
             let schema = file
                 .schemas
                 .get(&c.schema_id)

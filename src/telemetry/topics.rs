@@ -71,7 +71,11 @@ pub fn all() -> Vec<TopicInfo> {
             "flightbench.v1.PlantState",
             proto::PLANT_STATE_FDS,
         ),
-        ours(PLANT_AERO, "flightbench.v1.PlantAero", proto::PLANT_AERO_FDS),
+        ours(
+            PLANT_AERO,
+            "flightbench.v1.PlantAero",
+            proto::PLANT_AERO_FDS,
+        ),
         ours(
             PLANT_ACTUATORS,
             "flightbench.v1.PlantActuators",

@@ -238,7 +238,12 @@ impl<W: Write + Seek> McapSink<W> {
     }
 
     /// Encode `msg` into the reused buffer and write it on channel `index` at `ns`.
-    fn write<M: prost::Message>(&mut self, index: usize, ns: u64, msg: &M) -> Result<(), TelemetryError> {
+    fn write<M: prost::Message>(
+        &mut self,
+        index: usize,
+        ns: u64,
+        msg: &M,
+    ) -> Result<(), TelemetryError> {
         let writer = self.writer.as_mut().ok_or(TelemetryError::Finished)?;
         let topic = self.topics[index].topic;
         self.buf.clear();
@@ -272,7 +277,11 @@ impl<W: Write + Seek> McapSink<W> {
         let ns = convert::time_ns(frame.t_s);
         // A refused (non-finite) sample is the divergence itself: the metrics stay those of the
         // samples before it, as in the runner.
-        if self.metrics.push(&metric_sample(frame, &self.airframe)).is_ok() {
+        if self
+            .metrics
+            .push(&metric_sample(frame, &self.airframe))
+            .is_ok()
+        {
             self.report = self.metrics.finish().ok();
         }
         let report = self.report.unwrap_or_else(empty_report);
