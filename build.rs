@@ -27,7 +27,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     prost_build::Config::new()
         .out_dir(&out_dir)
         .compile_fds(fds)?;
-    println!("cargo:rustc-env=FLIGHTBENCH_GIT_REVISION={}", git_revision());
+    println!(
+        "cargo:rustc-env=FLIGHTBENCH_GIT_REVISION={}",
+        git_revision()
+    );
     Ok(())
 }
 

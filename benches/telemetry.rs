@@ -1,7 +1,8 @@
 //! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
-//! every channel of every step logged to MCAP (zstd chunks, single-threaded compression as in
-//! campaigns, one simulation per core), into memory and into a file. Target: logged ≤ 3× the
-//! unlogged run; file ≤ 8 MB (printed once).
+//! every channel of every step logged to MCAP (zstd chunks): single-threaded compression as in
+//! campaigns (one simulation per core), into memory and into a file, and with one compression
+//! worker thread as `flightbench run --mcap` uses. Target: logged ≤ 3× the unlogged run;
+//! file ≤ 8 MB (the size is printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flightbench::sim::runner::run_scenario;
@@ -33,12 +34,19 @@ fn telemetry_benches(c: &mut Criterion) {
         size as f64 / 1e6
     );
     let mut group = c.benchmark_group("telemetry");
-    group.sample_size(20);
+    group.sample_size(10);
     group.bench_function("herbst_case1_30s_unlogged", |b| {
         b.iter(|| black_box(run_scenario(&sc, &mut []).expect("run").steps))
     });
     group.bench_function("herbst_case1_30s_mcap_memory", |b| {
         b.iter(|| black_box(logged_to_memory(&sc, &prov, single)))
+    });
+    let worker = McapOptions {
+        compression_threads: 1,
+        ..McapOptions::default()
+    };
+    group.bench_function("herbst_case1_30s_mcap_memory_compression_thread", |b| {
+        b.iter(|| black_box(logged_to_memory(&sc, &prov, worker)))
     });
     let dir = std::env::temp_dir().join(format!("flightbench-bench-{}", std::process::id()));
     let path = dir.join("herbst-case1.mcap");

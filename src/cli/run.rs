@@ -60,7 +60,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 /// the file is finished in every case and names how the run ended.
 fn run_logged(sc: &Scenario, path: &Path, force: bool) -> anyhow::Result<RunResult> {
     let provenance = Provenance::of_scenario(sc);
-    let mut sink = McapSink::create(path, force, sc, &provenance, McapOptions::default())?;
+    // A single run may compress on a second thread, overlapped with the simulation.
+    let options = McapOptions {
+        compression_threads: 1,
+        ..McapOptions::default()
+    };
+    let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
     // Without a handler (e.g. one is already installed) Ctrl-C simply ends the process.

@@ -239,12 +239,12 @@ pub fn write_csv(
     Ok(rows.len() as u64)
 }
 
+/// One path's `(log_time_ns, value)` samples in file order (`None`: value absent).
+pub type Series = Vec<(u64, Option<f64>)>;
+
 /// [`read_path`] for several paths at once, decoding each message once: one series per path,
 /// in the order given.
-pub fn read_paths(
-    file: &McapFile,
-    paths: &[MessagePath],
-) -> Result<Vec<Vec<(u64, Option<f64>)>>, TelemetryError> {
+pub fn read_paths(file: &McapFile, paths: &[MessagePath]) -> Result<Vec<Series>, TelemetryError> {
     let mut by_topic: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (j, p) in paths.iter().enumerate() {
         by_topic.entry(p.topic.as_str()).or_default().push(j);

@@ -24,7 +24,8 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
-/// Writer options. Defaults: zstd chunks of 4 MiB at level 3, single-threaded compression
+/// Writer options. Defaults: zstd chunks of 4 MiB at level 1 (the full-precision doubles of a
+/// run gain only ~6 % from level 3 at 2.5× the compression time), single-threaded compression
 /// (campaigns run one simulation per core).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct McapOptions {
@@ -38,7 +39,7 @@ impl Default for McapOptions {
     fn default() -> Self {
         Self {
             compress: true,
-            compression_level: 3,
+            compression_level: 1,
             compression_threads: 0,
             chunk_size: 4 << 20,
         }
