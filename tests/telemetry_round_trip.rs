@@ -90,8 +90,11 @@ fn assert_series_bit_exact(
         assert_eq!(*t, time_ns(f.t_s), "{what}: log time of sample {k}");
         let v = v.unwrap_or_else(|| panic!("{what}: no value at sample {k}"));
         let e = expect(f);
+        // proto3 writes no field whose value equals zero, so −0.0 reads back as +0.0; every
+        // other value must come back bit for bit.
+        let zero = v == 0.0 && e == 0.0;
         assert!(
-            v.to_bits() == e.to_bits(),
+            v.to_bits() == e.to_bits() || zero,
             "{what} at t = {} s (sample {k}): file {v:e}, memory {e:e}",
             f.t_s
         );
@@ -167,7 +170,7 @@ fn herbst_run_round_trips_bit_for_bit() {
     assert!(file.chunk_indexes.iter().all(|c| c.compression == "zstd"));
     assert!(file.message_index_count > 0);
     // Regression guard on the size of the full-precision record (every channel, every step:
-    // 16.4 MB at zstd level 1 when written). The 8 MB target is not met; README, Telemetry.
+    // 16.4 MB at zstd level 1). The 8 MB target is not met; README, Telemetry.
     assert!(
         file.file_size <= 17_000_000,
         "file of the 30 s Herbst run: {} bytes",
