@@ -301,3 +301,37 @@ fn a_non_mcap_file_is_a_clear_error() {
     let missing = dir().join("does-not-exist.mcap");
     assert_clear_failure(&missing, "No such file");
 }
+
+#[test]
+fn inspect_and_export_into_a_closed_pipe_end_quietly() {
+    use std::io::Read as _;
+    use std::process::Stdio;
+    for args in [
+        vec!["inspect", s(herbst_file())],
+        vec![
+            "export",
+            s(herbst_file()),
+            "--paths",
+            "/plant/state.alpha_deg",
+            "--csv",
+            "-",
+        ],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Read one byte, then close the pipe as `| head -c1` would. The CSV (≈ 200 kB) is
+        // larger than a pipe's buffer, so its writes meet the closed pipe.
+        let mut out = child.stdout.take().unwrap();
+        let mut one = [0u8; 1];
+        out.read_exact(&mut one).unwrap();
+        drop(out);
+        let o = child.wait_with_output().unwrap();
+        let err = text(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+    }
+}

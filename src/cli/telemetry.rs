@@ -28,14 +28,26 @@ pub struct ExportArgs {
 pub fn inspect(args: &InspectArgs) -> anyhow::Result<i32> {
     let file = read_file(&args.path)?;
     let decoded = file.decode_all()?;
-    print!(
-        "{}",
-        Inspection {
-            file: &file,
-            decoded
-        }
-    );
+    let text = Inspection {
+        file: &file,
+        decoded,
+    }
+    .to_string();
+    write_stdout(text.as_bytes())?;
     Ok(0)
+}
+
+/// Write to standard output; a closed pipe (`inspect … | head`) ends the output quietly.
+fn write_stdout(bytes: &[u8]) -> Result<(), TelemetryError> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(bytes).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(TelemetryError::Io {
+            path: PathBuf::from("<stdout>"),
+            source: e,
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// Chosen message paths to CSV; nothing is written unless every path resolves.
@@ -53,13 +65,7 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     let mut csv = Vec::new();
     let rows = write_csv(&file, &paths, &mut csv)?;
     if args.csv.as_os_str() == "-" {
-        use std::io::Write as _;
-        std::io::stdout()
-            .write_all(&csv)
-            .map_err(|e| TelemetryError::Io {
-                path: PathBuf::from("<stdout>"),
-                source: e,
-            })?;
+        write_stdout(&csv)?;
     } else {
         if let Some(parent) = args.csv.parent().filter(|p| !p.as_os_str().is_empty()) {
             std::fs::create_dir_all(parent).map_err(|e| TelemetryError::Io {

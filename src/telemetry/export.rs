@@ -227,7 +227,7 @@ pub fn write_csv(
     let mut line = String::new();
     for (t, values) in &rows {
         line.clear();
-        line.push_str(&format!("{t},{}", *t as f64 * 1e-9));
+        line.push_str(&format!("{t},{}", *t as f64 / 1e9));
         for v in values {
             line.push(',');
             if let Some(v) = v {
