@@ -5,6 +5,7 @@ mod demo;
 mod golden;
 mod paper;
 mod run;
+mod telemetry;
 mod trim;
 
 use clap::{Parser, Subcommand};
@@ -31,8 +32,13 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// List the built-in scenarios.
     List,
-    /// Run one scenario and print its metrics.
+    /// Run one scenario and print its metrics (with `--mcap PATH`, log every channel).
     Run(run::RunArgs),
+    /// Validate an MCAP file (CRCs, indexes, every message decoded) and print its contents
+    /// like `mcap info`.
+    Inspect(telemetry::InspectArgs),
+    /// Export chosen message paths of an MCAP file to CSV.
+    Export(telemetry::ExportArgs),
     /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
     Paper(paper::PaperArgs),
     /// Golden-trace regression: compare runs with `golden/`, or bless an intended change.
@@ -74,6 +80,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Run(args) => run::run(&args),
         Command::Paper(args) => paper::run(&args),
         Command::Golden { command } => golden::run(&command),
+        Command::Inspect(args) => telemetry::inspect(&args),
+        Command::Export(args) => telemetry::export(&args),
     }
 }
 

@@ -18,14 +18,14 @@ use crate::sim::runner::{metric_sample, RunResult, Sink};
 use crate::sim::scenario::Scenario;
 use foxglove::messages::log::Level;
 use mcap::records::MessageHeader;
-use prost::Message as _;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
-/// Writer options. Defaults: zstd chunks of 4 MiB at level 3, single-threaded compression
+/// Writer options. Defaults: zstd chunks of 4 MiB at level 1 (the full-precision doubles of a
+/// run gain only ~6 % from level 3 at 2.5× the compression time), single-threaded compression
 /// (campaigns run one simulation per core).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct McapOptions {
@@ -39,7 +39,7 @@ impl Default for McapOptions {
     fn default() -> Self {
         Self {
             compress: true,
-            compression_level: 3,
+            compression_level: 1,
             compression_threads: 0,
             chunk_size: 4 << 20,
         }
