@@ -13,6 +13,7 @@
 //! assert!((t.vt_m_s - 139.2398).abs() < 1e-3); // MODEL.md §6 check value
 //! ```
 
+pub mod campaign;
 pub mod config;
 pub mod control;
 pub mod metrics;

@@ -13,6 +13,7 @@ pub mod plant;
 pub mod propulsion;
 pub mod trim;
 pub mod unsteady;
+pub mod variation;
 
 pub use airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
 pub use plant::{Plant, PlantEval, PlantInput, PlantState, Uncertainty, N_PLANT};

@@ -21,8 +21,9 @@ pub struct UnsteadyCoefficients {
 }
 
 /// Scale factors on the unsteady model (for dispersions); `1.0` and `0.0` shift are nominal.
+/// Omitted fields are nominal.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct UnsteadyVariation {
     /// Multiplies each `a_i`.
     pub a_scale: [f64; N_ETA],

@@ -4,7 +4,7 @@
 use super::closed_loop::Frame;
 use super::divergence::Divergence;
 use super::run::simulate;
-use super::scenario::{Scenario, ScenarioError};
+use super::scenario::{BuiltScenario, Scenario, ScenarioError};
 use crate::metrics::{MetricReport, MetricSample, Metrics, MomentEffectiveness};
 use crate::model::airframe::Airframe;
 use serde::Serialize;
@@ -85,7 +85,18 @@ pub fn run_scenario(
     sinks: &mut [&mut dyn Sink],
 ) -> Result<RunResult, ScenarioError> {
     let built = scenario.build()?;
-    let af = &scenario.airframe;
+    run_built(scenario, &built, sinks)
+}
+
+/// Run an already built scenario (`built` from `scenario.build()`, possibly with a smaller
+/// `n_steps` as a step budget). Saturation and effectiveness metrics use the plant's (true)
+/// airframe.
+pub fn run_built(
+    scenario: &Scenario,
+    built: &BuiltScenario,
+    sinks: &mut [&mut dyn Sink],
+) -> Result<RunResult, ScenarioError> {
+    let af = &built.closed_loop.plant.airframe;
     let mut metrics = Metrics::from_airframe(built.step_s, af).map_err(|e| {
         crate::config::Validator::new(&scenario.source).error(
             "step_s",

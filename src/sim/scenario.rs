@@ -16,6 +16,8 @@ use crate::config::{ConfigError, Validator};
 use crate::control::config::ControllerConfig;
 use crate::control::controller::{Commands, Controller};
 use crate::model::plant::Uncertainty;
+use crate::model::unsteady::UnsteadyVariation;
+use crate::model::variation::AirframeVariation;
 use crate::model::{trim, Airframe, Plant, Trim, TrimError, TrimRequest};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -74,6 +76,18 @@ pub enum ThrustKeyword {
 pub struct ThrustSpec {
     /// `[time_s, thrust_n | "trim"]` pairs.
     pub knots: Vec<(f64, ThrustValue)>,
+    /// Thrust level: multiplies every numeric knot (not `"trim"`, so the run still starts in
+    /// trim). Default 1.
+    #[serde(default = "unit_scale", skip_serializing_if = "is_unit_scale")]
+    pub scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
+}
+
+fn is_unit_scale(v: &f64) -> bool {
+    *v == 1.0
 }
 
 impl ThrustSpec {
@@ -87,7 +101,7 @@ impl ThrustSpec {
                     [
                         *t,
                         match v {
-                            ThrustValue::Newton(n) => *n,
+                            ThrustValue::Newton(n) => *n * self.scale,
                             ThrustValue::Keyword(ThrustKeyword::Trim) => trim_thrust_n,
                         },
                     ]
@@ -118,6 +132,18 @@ pub struct ScenarioSpec {
     pub controller: ControllerConfig,
     #[serde(default)]
     pub envelope: Envelope,
+    /// True unsteady model of the plant (§4.5); the controller's observer keeps the nominal one,
+    /// so a non-nominal table is a model error the controller does not know.
+    #[serde(default, skip_serializing_if = "is_nominal_unsteady")]
+    pub unsteady: UnsteadyVariation,
+    /// The true aircraft's deviation from the airframe the controller models
+    /// ([`AirframeVariation`]: mass, inertias, CG, actuators).
+    #[serde(default, skip_serializing_if = "AirframeVariation::is_nominal")]
+    pub plant: AirframeVariation,
+}
+
+fn is_nominal_unsteady(v: &UnsteadyVariation) -> bool {
+    *v == UnsteadyVariation::default()
 }
 
 /// A scenario problem.
@@ -401,10 +427,25 @@ impl Scenario {
         })
     }
 
-    /// Build the closed loop at its trimmed initial condition.
+    /// The same scenario with another (e.g. dispersed) spec, validated like a loaded one.
+    pub fn with_spec(&self, spec: ScenarioSpec) -> Result<Self, ScenarioError> {
+        validate(&self.source, &spec, &self.airframe)?;
+        let resolved_toml = toml::to_string(&spec).unwrap_or_default();
+        Ok(Self {
+            spec,
+            source: self.source.clone(),
+            resolved_toml,
+            airframe: self.airframe.clone(),
+        })
+    }
+
+    /// Build the closed loop at its trimmed initial condition. The plant flies the airframe
+    /// with `[plant]` applied and the `[unsteady]` model; the controller models the nominal one.
     pub fn build(&self) -> Result<BuiltScenario, ScenarioError> {
         let spec = &self.spec;
-        let plant = Plant::with_uncertainty(self.airframe.clone(), spec.uncertainty);
+        let true_airframe = spec.plant.apply(&self.source, &self.airframe)?;
+        let mut plant = Plant::with_uncertainty(true_airframe, spec.uncertainty);
+        plant.unsteady = spec.unsteady;
         let trim = trim(
             &plant,
             &TrimRequest {
@@ -546,6 +587,19 @@ fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigErr
     }
     v.positive("envelope.beta_max_deg", e.beta_max_deg)?;
     v.non_negative("envelope.vt_min_m_s", e.vt_min_m_s)?;
+    v.in_range("thrust.scale", s.thrust.scale, 0.2, 5.0)?;
+    let u = &s.unsteady;
+    for (i, a) in u.a_scale.iter().enumerate() {
+        v.in_range(&format!("unsteady.a_scale[{i}]"), *a, 0.0, 10.0)?;
+    }
+    v.in_range("unsteady.b_scale", u.b_scale, 0.05, 10.0)?;
+    v.in_range(
+        "unsteady.onset_shift_rad",
+        u.onset_shift_rad,
+        -20f64.to_radians(),
+        20f64.to_radians(),
+    )?;
+    s.plant.validate(&v, "plant")?;
     Ok(())
 }
 

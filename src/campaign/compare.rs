@@ -1,0 +1,340 @@
+//! `campaign compare CURRENT --baseline BASELINE`: the verdict of a campaign against a
+//! baseline campaign.
+//!
+//! Per verdict metric (all "lower is better" or "higher is better", see
+//! [`super::metric::Better`]), over the completed runs ("never" counts as the worst value):
+//! * the median regresses when it worsens by more than `p50_rel` **and** the two-sided
+//!   Mann–Whitney U test rejects equal distributions at level `alpha` (a shift that is both
+//!   material and significant);
+//! * the 95th percentile regresses when it worsens by more than `p95_rel`;
+//! * the maximum regresses when it worsens by more than `max_rel`.
+//!
+//! Relative shifts are `(current − baseline)/max(|baseline|, abs_floor)` in the worse
+//! direction. The failure rate regresses when it rises by more than `failure_rate_abs`. The
+//! Kolmogorov–Smirnov statistic is reported alongside. The thresholds are those of the
+//! current campaign's `[verdict]` table. The current campaign's pass rate is stated as an
+//! order-statistics (Clopper–Pearson) lower bound at the configured confidence.
+
+use super::metric::{Better, Metric};
+use super::output::{read_journal, Manifest};
+use super::record::{RunRecord, RunStatus};
+use super::stats::{kolmogorov_smirnov, mann_whitney, quantile_sorted, TwoSample};
+use super::summary::Demonstrated;
+use super::CampaignError;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
+
+/// The three compared order statistics of one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quantiles {
+    pub n: usize,
+    pub p50: Option<f64>,
+    pub p95: Option<f64>,
+    pub max: Option<f64>,
+}
+
+/// The verdict on one metric.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MetricVerdict {
+    pub metric: String,
+    pub better: String,
+    pub baseline: Quantiles,
+    pub current: Quantiles,
+    /// Relative worsening (positive = worse) of p50, p95, max.
+    pub p50_shift: Option<f64>,
+    pub p95_shift: Option<f64>,
+    pub max_shift: Option<f64>,
+    pub mann_whitney: Option<TwoSample>,
+    pub kolmogorov_smirnov: Option<TwoSample>,
+    pub regressed: bool,
+    pub reasons: Vec<String>,
+}
+
+/// The failure-rate comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FailureRate {
+    pub baseline: f64,
+    pub current: f64,
+    pub change: f64,
+    pub allowed_increase: f64,
+    pub regressed: bool,
+}
+
+/// The whole verdict.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    pub current: String,
+    pub baseline: String,
+    pub current_hash: String,
+    pub baseline_hash: String,
+    /// The two campaigns have the same spec hash (same dispersions and base scenario).
+    pub same_spec: bool,
+    pub regression: bool,
+    /// Every reason for a regression, naming the metric.
+    pub reasons: Vec<String>,
+    pub failure_rate: FailureRate,
+    pub metrics: Vec<MetricVerdict>,
+    pub demonstrated: Demonstrated,
+}
+
+fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
+    let m = Manifest::read(dir)?;
+    let r = read_journal(dir, false)?;
+    if r.is_empty() {
+        return Err(CampaignError::Usage {
+            message: format!("{}: the campaign holds no runs", dir.display()),
+        });
+    }
+    Ok((m, r))
+}
+
+/// Values of a metric over the completed runs, in the metric's worse-is-larger orientation
+/// ("never" = +∞), sorted.
+fn oriented(records: &[RunRecord], m: &Metric) -> Vec<f64> {
+    let sign = if m.better() == Better::Higher {
+        -1.0
+    } else {
+        1.0
+    };
+    let mut v: Vec<f64> = records
+        .iter()
+        .filter(|r| r.status == RunStatus::Completed)
+        .map(|r| match r.metric(m) {
+            Some(x) => sign * x,
+            None => f64::INFINITY,
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+fn quantiles(v: &[f64], sign: f64) -> Quantiles {
+    let back = |x: Option<f64>| x.map(|x| sign * x).filter(|x| x.is_finite());
+    Quantiles {
+        n: v.len(),
+        p50: back(quantile_sorted(v, 0.5)),
+        p95: back(quantile_sorted(v, 0.95)),
+        max: back(v.last().copied()),
+    }
+}
+
+/// Relative worsening of `cur` over `base` (both oriented: larger = worse).
+fn shift(base: Option<f64>, cur: Option<f64>, floor: f64) -> Option<f64> {
+    let (b, c) = (base?, cur?);
+    if b == c {
+        return Some(0.0);
+    }
+    if !c.is_finite() || !b.is_finite() {
+        return Some(if c > b { f64::INFINITY } else { f64::NEG_INFINITY });
+    }
+    Some((c - b) / b.abs().max(floor))
+}
+
+/// Compare two campaign directories.
+pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError> {
+    let (cm, cr) = load(current)?;
+    let (bm, br) = load(baseline)?;
+    let vd = &cm.spec.verdict;
+    let mut reasons = Vec::new();
+    let mut metrics = Vec::new();
+    for m in &vd.metrics {
+        let sign = if m.better() == Better::Higher {
+            -1.0
+        } else {
+            1.0
+        };
+        let (a, b) = (oriented(&br, m), oriented(&cr, m));
+        let (qa, qb) = (quantiles(&a, sign), quantiles(&b, sign));
+        let raw = |v: &[f64], q: f64| quantile_sorted(v, q);
+        let p50 = shift(raw(&a, 0.5), raw(&b, 0.5), vd.abs_floor);
+        let p95 = shift(raw(&a, 0.95), raw(&b, 0.95), vd.abs_floor);
+        let mx = shift(a.last().copied(), b.last().copied(), vd.abs_floor);
+        // Rank tests on the finite values mapped so that +∞ ties at the top.
+        let finite = |v: &[f64]| -> Vec<f64> {
+            v.iter()
+                .map(|x| if x.is_finite() { *x } else { f64::MAX })
+                .collect()
+        };
+        let mw = mann_whitney(&finite(&b), &finite(&a));
+        let ks = kolmogorov_smirnov(&finite(&b), &finite(&a));
+        let mut why = Vec::new();
+        let name = m.name();
+        let pct = |x: f64| {
+            if x.is_finite() {
+                format!("{:+.1} %", x * 100.0)
+            } else {
+                "to never".into()
+            }
+        };
+        if let (Some(s), Some(t)) = (p50, mw) {
+            if s > vd.p50_rel && t.p_value < vd.alpha {
+                why.push(format!(
+                    "{name}: median worse by {} (allowed {:.1} %), Mann-Whitney p = {:.2e} < {}",
+                    pct(s),
+                    vd.p50_rel * 100.0,
+                    t.p_value,
+                    vd.alpha
+                ));
+            }
+        }
+        if let Some(s) = p95 {
+            if s > vd.p95_rel {
+                why.push(format!(
+                    "{name}: p95 worse by {} (allowed {:.1} %)",
+                    pct(s),
+                    vd.p95_rel * 100.0
+                ));
+            }
+        }
+        if let Some(s) = mx {
+            if s > vd.max_rel {
+                why.push(format!(
+                    "{name}: max worse by {} (allowed {:.1} %)",
+                    pct(s),
+                    vd.max_rel * 100.0
+                ));
+            }
+        }
+        reasons.extend(why.iter().cloned());
+        metrics.push(MetricVerdict {
+            metric: name,
+            better: match m.better() {
+                Better::Higher => "higher",
+                _ => "lower",
+            }
+            .into(),
+            baseline: qa,
+            current: qb,
+            p50_shift: p50,
+            p95_shift: p95,
+            max_shift: mx,
+            mann_whitney: mw,
+            kolmogorov_smirnov: ks,
+            regressed: !why.is_empty(),
+            reasons: why,
+        });
+    }
+    let rate = |r: &[RunRecord]| r.iter().filter(|x| !x.passed).count() as f64 / r.len() as f64;
+    let (fb, fc) = (rate(&br), rate(&cr));
+    let fr = FailureRate {
+        baseline: fb,
+        current: fc,
+        change: fc - fb,
+        allowed_increase: vd.failure_rate_abs,
+        regressed: fc - fb > vd.failure_rate_abs + 1e-12,
+    };
+    if fr.regressed {
+        reasons.push(format!(
+            "failure rate rose from {:.2} % to {:.2} % (allowed +{:.2} points)",
+            fb * 100.0,
+            fc * 100.0,
+            vd.failure_rate_abs * 100.0
+        ));
+    }
+    let mut crit: Vec<String> = cm.spec.pass.iter().map(|c| c.to_string()).collect();
+    crit.push("no divergence".into());
+    let passed = cr.iter().filter(|r| r.passed).count() as u64;
+    Ok(Verdict {
+        current: current.display().to_string(),
+        baseline: baseline.display().to_string(),
+        same_spec: cm.spec_hash == bm.spec_hash,
+        current_hash: cm.spec_hash,
+        baseline_hash: bm.spec_hash,
+        regression: !reasons.is_empty(),
+        reasons,
+        failure_rate: fr,
+        metrics,
+        demonstrated: Demonstrated::new(
+            passed,
+            cr.len() as u64,
+            vd.confidence,
+            vd.target_pass_rate,
+            &crit.join(", "),
+        ),
+    })
+}
+
+impl Verdict {
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+
+    /// A markdown report (for CI job summaries and pull-request comments).
+    pub fn to_markdown(&self) -> String {
+        let f = |v: Option<f64>| v.map_or_else(|| "never".into(), |x| format!("{x:.4}"));
+        let s = |v: Option<f64>| {
+            v.map_or_else(
+                || "–".into(),
+                |x| {
+                    if x.is_finite() {
+                        format!("{:+.1} %", x * 100.0)
+                    } else {
+                        "∞".into()
+                    }
+                },
+            )
+        };
+        let mut m = String::new();
+        let _ = writeln!(
+            m,
+            "## Campaign verdict: {}\n",
+            if self.regression {
+                "REGRESSION"
+            } else {
+                "no regression"
+            }
+        );
+        let _ = writeln!(
+            m,
+            "Current `{}` vs baseline `{}`{}.\n",
+            self.current,
+            self.baseline,
+            if self.same_spec {
+                ""
+            } else {
+                " (different spec hashes: the dispersions or base scenario changed)"
+            }
+        );
+        for r in &self.reasons {
+            let _ = writeln!(m, "- **{r}**");
+        }
+        if !self.reasons.is_empty() {
+            m.push('\n');
+        }
+        let _ = writeln!(
+            m,
+            "Failure rate: {:.2} % → {:.2} % (allowed +{:.2} points).\n",
+            self.failure_rate.baseline * 100.0,
+            self.failure_rate.current * 100.0,
+            self.failure_rate.allowed_increase * 100.0
+        );
+        let _ = writeln!(m, "{}\n", self.demonstrated.statement);
+        m.push_str("| metric | p50 base | p50 now | Δp50 | p95 base | p95 now | Δp95 | max base | max now | Δmax | MWU p | KS D | verdict |\n");
+        m.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        for v in &self.metrics {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                v.metric,
+                f(v.baseline.p50),
+                f(v.current.p50),
+                s(v.p50_shift),
+                f(v.baseline.p95),
+                f(v.current.p95),
+                s(v.p95_shift),
+                f(v.baseline.max),
+                f(v.current.max),
+                s(v.max_shift),
+                v.mann_whitney
+                    .map_or_else(|| "–".into(), |t| format!("{:.2e}", t.p_value)),
+                v.kolmogorov_smirnov
+                    .map_or_else(|| "–".into(), |t| format!("{:.3}", t.statistic)),
+                if v.regressed { "**regressed**" } else { "ok" }
+            );
+        }
+        m
+    }
+}

@@ -1,0 +1,395 @@
+//! The output directory: `manifest.json`, the append-only journal `runs.jsonl`, `runs.csv`,
+//! `summary.json`, `report.html` and `mcap/`.
+//!
+//! Crash safety: every finished run is appended to `runs.jsonl` as one complete line with a
+//! single write (and the file is synced every second), so a killed process loses at most the
+//! runs in flight; a torn last line is detected and dropped on resume. Every other file is
+//! written whole to a temporary file, synced and renamed over the old one, so it is always
+//! either the old or the new version, never a partial one.
+
+use super::record::RunRecord;
+use super::spec::CampaignSpec;
+use super::CampaignError;
+use serde::{Deserialize, Serialize};
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Seek, Write};
+use std::path::{Path, PathBuf};
+
+pub const MANIFEST: &str = "manifest.json";
+pub const JOURNAL: &str = "runs.jsonl";
+pub const RUNS_CSV: &str = "runs.csv";
+pub const SUMMARY: &str = "summary.json";
+pub const REPORT: &str = "report.html";
+pub const RETAINED_DIR: &str = "mcap";
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
+    CampaignError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Write `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    {
+        let mut f = File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+        f.write_all(bytes).map_err(|e| io_err(&tmp, e))?;
+        f.sync_all().map_err(|e| io_err(&tmp, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))?;
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// A shard: the runs with `index % count == index_of_shard`. Strided, so extending a campaign
+/// from N to M runs keeps every existing run in its shard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole campaign.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    pub fn contains(&self, run: u64) -> bool {
+        run % self.count == self.index
+    }
+
+    /// Parse `I/N` (0 ≤ I < N).
+    pub fn parse(s: &str) -> Result<Self, CampaignError> {
+        let bad = |reason: &str| CampaignError::Shard {
+            value: s.to_string(),
+            reason: reason.to_string(),
+        };
+        let (i, n) = s.split_once('/').ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
+        let index: u64 = i.trim().parse().map_err(|_| bad("I is not a number"))?;
+        let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
+        Self::new(index, count).map_err(|r| bad(&r))
+    }
+
+    pub fn new(index: u64, count: u64) -> Result<Self, String> {
+        if count == 0 {
+            return Err("shard count N must be >= 1".into());
+        }
+        if index >= count {
+            return Err(format!("shard index {index} must be < shard count {count}"));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Resolve the shard: an explicit `--shard I/N`; else a Slurm array
+    /// (`SLURM_ARRAY_TASK_ID` − `SLURM_ARRAY_TASK_MIN`, `SLURM_ARRAY_TASK_COUNT`); else a
+    /// Kubernetes Indexed Job (`JOB_COMPLETION_INDEX`, with the count from `--shard-count`);
+    /// else the whole campaign. `env` looks a variable up (the process environment in the CLI).
+    pub fn resolve(
+        explicit: Option<&str>,
+        count: Option<u64>,
+        env: impl Fn(&str) -> Option<String>,
+    ) -> Result<Self, CampaignError> {
+        if let Some(s) = explicit {
+            return Self::parse(s);
+        }
+        let num = |name: &str| -> Result<Option<u64>, CampaignError> {
+            match env(name) {
+                None => Ok(None),
+                Some(v) => v
+                    .trim()
+                    .parse::<u64>()
+                    .map(Some)
+                    .map_err(|_| CampaignError::Shard {
+                        value: format!("{name}={v}"),
+                        reason: "not a non-negative integer".into(),
+                    }),
+            }
+        };
+        if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            let n = match (num("SLURM_ARRAY_TASK_COUNT")?, count) {
+                (_, Some(c)) => c,
+                (Some(c), None) => c,
+                (None, None) => {
+                    return Err(CampaignError::Shard {
+                        value: format!("SLURM_ARRAY_TASK_ID={id}"),
+                        reason: "SLURM_ARRAY_TASK_COUNT is not set; pass --shard-count N".into(),
+                    })
+                }
+            };
+            let index = id.checked_sub(min).ok_or_else(|| CampaignError::Shard {
+                value: format!("SLURM_ARRAY_TASK_ID={id}"),
+                reason: format!("below SLURM_ARRAY_TASK_MIN={min}"),
+            })?;
+            return Self::new(index, n).map_err(|reason| CampaignError::Shard {
+                value: format!("SLURM_ARRAY_TASK_ID={id}"),
+                reason,
+            });
+        }
+        if let Some(index) = num("JOB_COMPLETION_INDEX")? {
+            let n = count.ok_or_else(|| CampaignError::Shard {
+                value: format!("JOB_COMPLETION_INDEX={index}"),
+                reason: "a Kubernetes Indexed Job needs --shard-count N (= .spec.completions)"
+                    .into(),
+            })?;
+            return Self::new(index, n).map_err(|reason| CampaignError::Shard {
+                value: format!("JOB_COMPLETION_INDEX={index}"),
+                reason,
+            });
+        }
+        match count {
+            Some(_) => Err(CampaignError::Shard {
+                value: "--shard-count".into(),
+                reason: "needs JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID to pick the shard"
+                    .into(),
+            }),
+            None => Ok(Shard::ALL),
+        }
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Wall-clock figures of the last invocation (informative; not part of any comparison).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Runs executed by this invocation.
+    pub runs_executed: u64,
+    pub threads: usize,
+    pub wall_s: f64,
+    pub runs_per_s: f64,
+    /// Sum of the runs' integration wall times [s].
+    pub sim_wall_s: f64,
+    /// Peak resident memory of the process [MB] (Linux VmHWM), if known.
+    pub peak_rss_mb: Option<f64>,
+}
+
+/// `manifest.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: u32,
+    pub name: String,
+    /// The spec as given (`default` or a path), for rerun commands.
+    pub spec_source: String,
+    pub spec_hash: String,
+    /// The effective spec (with `--runs` applied).
+    pub spec: CampaignSpec,
+    /// The spec text as read.
+    pub spec_toml: String,
+    /// The resolved base scenario (overrides applied).
+    pub base_scenario_toml: String,
+    pub crate_version: String,
+    pub git_revision: String,
+    pub shard: Shard,
+    /// `running` while runs are outstanding, `complete` when every run of the shard is in.
+    pub state: String,
+    /// For a merged directory: the merged shard directories.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<Timing>,
+}
+
+impl Manifest {
+    pub fn read(dir: &Path) -> Result<Self, CampaignError> {
+        let path = dir.join(MANIFEST);
+        let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, e))?;
+        serde_json::from_str(&text).map_err(|e| CampaignError::Corrupt {
+            path: path.display().to_string(),
+            line: e.line(),
+            message: e.to_string(),
+        })
+    }
+
+    pub fn write(&self, dir: &Path) -> Result<(), CampaignError> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| io_err(dir, e))?;
+        write_atomic(&dir.join(MANIFEST), format!("{text}\n").as_bytes())
+    }
+}
+
+/// The git revision of the source tree: `FLIGHTBENCH_GIT_REV` if set (CI, packaged builds),
+/// else `git rev-parse HEAD` in the crate's source directory (with `-dirty` for local changes),
+/// else `unknown`.
+pub fn git_revision() -> String {
+    if let Ok(r) = std::env::var("FLIGHTBENCH_GIT_REV") {
+        if !r.trim().is_empty() {
+            return r.trim().to_string();
+        }
+    }
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let run = |args: &[&str]| {
+        std::process::Command::new("git")
+            .arg("-C")
+            .arg(dir)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match run(&["rev-parse", "HEAD"]) {
+        Some(rev) if !rev.is_empty() => {
+            let dirty = run(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{rev}-dirty")
+            } else {
+                rev
+            }
+        }
+        _ => String::from("unknown"),
+    }
+}
+
+/// The append-only journal of finished runs.
+pub struct Journal {
+    file: File,
+    path: PathBuf,
+    last_sync: std::time::Instant,
+}
+
+impl Journal {
+    /// Open for appending (created if missing).
+    pub fn open(dir: &Path) -> Result<Self, CampaignError> {
+        let path = dir.join(JOURNAL);
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| io_err(&path, e))?;
+        Ok(Self {
+            file,
+            path,
+            last_sync: std::time::Instant::now(),
+        })
+    }
+
+    /// Append one record as one line (one write call), syncing at most once a second.
+    pub fn append(&mut self, r: &RunRecord) -> Result<(), CampaignError> {
+        let mut line = serde_json::to_string(r).map_err(|e| io_err(&self.path, e))?;
+        line.push('\n');
+        self.file
+            .write_all(line.as_bytes())
+            .map_err(|e| io_err(&self.path, e))?;
+        if self.last_sync.elapsed().as_secs_f64() >= 1.0 {
+            self.sync()?;
+        }
+        Ok(())
+    }
+
+    /// Flush to stable storage.
+    pub fn sync(&mut self) -> Result<(), CampaignError> {
+        self.last_sync = std::time::Instant::now();
+        self.file.sync_data().map_err(|e| io_err(&self.path, e))
+    }
+}
+
+/// Read the journal of `dir`. A torn last line (a run being written when the process died) is
+/// dropped — and, with `repair`, cut off the file so appending can continue. A corrupt line
+/// anywhere else is an error. Records come back sorted by index; a duplicated index (a run
+/// finished twice by overlapping resumes) keeps the first record and must be identical.
+pub fn read_journal(dir: &Path, repair: bool) -> Result<Vec<RunRecord>, CampaignError> {
+    let path = dir.join(JOURNAL);
+    let file = match File::open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io_err(&path, e)),
+    };
+    let mut reader = BufReader::new(file);
+    let mut records = Vec::new();
+    let mut good_len: u64 = 0;
+    let mut line_no = 0usize;
+    let mut buf = String::new();
+    loop {
+        buf.clear();
+        let n = reader.read_line(&mut buf).map_err(|e| io_err(&path, e))?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        let complete = buf.ends_with('\n');
+        match serde_json::from_str::<RunRecord>(buf.trim_end()) {
+            Ok(r) if complete => {
+                records.push(r);
+                good_len += n as u64;
+            }
+            parsed => {
+                // Only the very last line may be torn.
+                let is_last = reader.fill_buf().map(|b| b.is_empty()).unwrap_or(false);
+                if !is_last || complete {
+                    return Err(CampaignError::Corrupt {
+                        path: path.display().to_string(),
+                        line: line_no,
+                        message: match parsed {
+                            Err(e) => e.to_string(),
+                            Ok(_) => "incomplete line".into(),
+                        },
+                    });
+                }
+                if repair {
+                    let f = OpenOptions::new()
+                        .write(true)
+                        .open(&path)
+                        .map_err(|e| io_err(&path, e))?;
+                    f.set_len(good_len).map_err(|e| io_err(&path, e))?;
+                    let mut f = f;
+                    f.seek(std::io::SeekFrom::End(0))
+                        .map_err(|e| io_err(&path, e))?;
+                    f.sync_all().map_err(|e| io_err(&path, e))?;
+                }
+                break;
+            }
+        }
+    }
+    records.sort_by_key(|r| r.index);
+    let mut out: Vec<RunRecord> = Vec::with_capacity(records.len());
+    for r in records {
+        match out.last() {
+            Some(prev) if prev.index == r.index => {
+                if prev.metrics != r.metrics || prev.status != r.status {
+                    return Err(CampaignError::Corrupt {
+                        path: path.display().to_string(),
+                        line: 0,
+                        message: format!(
+                            "run {} recorded twice with different results (non-deterministic \
+                             build or mixed campaigns)",
+                            r.index
+                        ),
+                    });
+                }
+            }
+            _ => out.push(r),
+        }
+    }
+    Ok(out)
+}
+
+/// Write the sorted journal as `runs.jsonl` (used by merge) atomically.
+pub fn write_journal(dir: &Path, records: &[RunRecord]) -> Result<(), CampaignError> {
+    let mut text = String::new();
+    for r in records {
+        let line = serde_json::to_string(r).map_err(|e| io_err(dir, e))?;
+        text.push_str(&line);
+        text.push('\n');
+    }
+    write_atomic(&dir.join(JOURNAL), text.as_bytes())
+}
+
+/// Peak resident set size of this process [MB] (Linux `/proc/self/status` VmHWM).
+pub fn peak_rss_mb() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
