@@ -1,5 +1,6 @@
 //! The `flightbench` binary: a thin layer over the library. This is the one place that maps
-//! outcomes to exit codes: 0 ok, 1 failure, 2 usage.
+//! outcomes to exit codes: 0 ok, 1 failure (or a campaign regression), 2 usage or bad input
+//! to a campaign (spec, arguments, mismatched directories).
 
 mod cli;
 
@@ -19,7 +20,10 @@ fn main() {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
-            1
+            match e.downcast_ref::<flightbench::campaign::CampaignError>() {
+                Some(c) if c.is_usage() => 2,
+                _ => 1,
+            }
         }
     };
     std::process::exit(code);

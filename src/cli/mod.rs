@@ -1,6 +1,7 @@
 //! Command-line interface: clap definitions and printing only. Every computation is a library
 //! call that tests reach directly.
 
+mod campaign;
 mod demo;
 mod paper;
 mod run;
@@ -34,6 +35,11 @@ pub enum Command {
     Run(run::RunArgs),
     /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
     Paper(paper::PaperArgs),
+    /// Monte Carlo campaigns: run, show-default, rerun, merge, compare.
+    Campaign {
+        #[command(subcommand)]
+        command: campaign::CampaignCommand,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -67,6 +73,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),
         Command::Paper(args) => paper::run(&args),
+        Command::Campaign { command } => campaign::run(command),
     }
 }
 

@@ -1,0 +1,305 @@
+//! `flightbench campaign …`: run, show-default, rerun, merge, compare. Parsing and printing
+//! only; every step is a call into [`flightbench::campaign`].
+
+use anyhow::Context;
+use flightbench::campaign::output::{read_journal, Shard};
+use flightbench::campaign::record::run_one;
+use flightbench::campaign::retain::{record_run, Retainer};
+use flightbench::campaign::runner::{run_campaign, Progress, RunOptions};
+use flightbench::campaign::{compare, merge, Campaign, CampaignError, JsonRetainer};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+#[derive(Debug, clap::Subcommand)]
+pub enum CampaignCommand {
+    /// Run (or resume, or extend) a campaign into a directory.
+    Run(RunArgs),
+    /// Print the embedded default (nightly) campaign spec.
+    ShowDefault,
+    /// Fly one run of a campaign again, exactly, and print its record.
+    Rerun(RerunArgs),
+    /// Merge shard directories of one campaign into one directory.
+    Merge(MergeArgs),
+    /// Compare a campaign with a baseline: exit 0 no regression, 1 regression.
+    Compare(CompareArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Campaign spec TOML file (default: the embedded nightly spec).
+    pub spec: Option<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "campaign-out")]
+    pub out: PathBuf,
+    /// Number of runs (overrides the spec's `runs`).
+    #[arg(long)]
+    pub runs: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only shard I of N (runs with index % N == I). Without it the shard is read from
+    /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or JOB_COMPLETION_INDEX (with --shard-count).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Number of shards when the shard index comes from JOB_COMPLETION_INDEX (a Kubernetes
+    /// Indexed Job's `.spec.completions`) or overrides SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "N")]
+    pub shard_count: Option<u64>,
+    /// Continue an interrupted campaign in --out (only missing runs are flown), or extend it
+    /// to a larger --runs.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RerunArgs {
+    /// `default`, a campaign spec file, or a campaign output directory.
+    pub spec: String,
+    /// The run index.
+    #[arg(long)]
+    pub index: u64,
+    /// Also write the run's full record (telemetry) to this path.
+    #[arg(long, value_name = "PATH")]
+    pub mcap: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Shard directories.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output directory (must not hold a campaign).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// The current campaign directory.
+    pub current: PathBuf,
+    /// The baseline campaign directory.
+    #[arg(long)]
+    pub baseline: PathBuf,
+    /// Print JSON instead of markdown.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the markdown verdict to this file.
+    #[arg(long, value_name = "FILE")]
+    pub markdown_out: Option<PathBuf>,
+    /// Also write the JSON verdict to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json_out: Option<PathBuf>,
+}
+
+pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
+    match cmd {
+        CampaignCommand::Run(a) => run_cmd(&a),
+        CampaignCommand::ShowDefault => {
+            print!("{}", flightbench::campaign::DEFAULT_SPEC_TOML);
+            Ok(0)
+        }
+        CampaignCommand::Rerun(a) => rerun(&a),
+        CampaignCommand::Merge(a) => {
+            let s = merge::merge(&a.dirs, &a.out, retainer())?;
+            println!(
+                "merged {} directories into {}: {} of {} runs passed",
+                a.dirs.len(),
+                a.out.display(),
+                s.passed,
+                s.runs
+            );
+            Ok(0)
+        }
+        CampaignCommand::Compare(a) => compare_cmd(&a),
+    }
+}
+
+/// How retained runs are written.
+fn retainer() -> &'static dyn Retainer {
+    &JsonRetainer
+}
+
+fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
+    let mut campaign = Campaign::load(a.spec.as_deref())?;
+    if let Some(n) = a.runs {
+        campaign = campaign.with_runs(n)?;
+    }
+    if a.threads == Some(0) {
+        return Err(CampaignError::Usage {
+            message: "--threads must be >= 1".into(),
+        }
+        .into());
+    }
+    let shard = Shard::resolve(a.shard.as_deref(), a.shard_count, |k| std::env::var(k).ok())?;
+    let opts = RunOptions {
+        threads: a.threads,
+        shard: Some(shard),
+        resume: a.resume,
+        stop_after: None,
+    };
+    let mut progress: Box<dyn Progress> = if a.quiet {
+        Box::new(flightbench::campaign::runner::NoProgress)
+    } else if std::io::stderr().is_terminal() {
+        Box::new(Bar::default())
+    } else {
+        Box::new(Lines::default())
+    };
+    let outcome = run_campaign(&campaign, &a.out, &opts, progress.as_mut(), retainer())?;
+    let s = &outcome.summary;
+    let t = &outcome.timing;
+    println!(
+        "campaign `{}` shard {shard}: {} of {} runs passed ({} diverged), {} runs flown in {:.1} s \
+         on {} threads ({:.1} runs/s)",
+        campaign.spec.name,
+        s.passed,
+        s.runs,
+        s.diverged,
+        t.runs_executed,
+        t.wall_s,
+        t.threads,
+        t.runs_per_s
+    );
+    println!("{}", s.demonstrated.statement);
+    println!("report: {}", a.out.join("report.html").display());
+    Ok(if outcome.complete { 0 } else { 1 })
+}
+
+fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
+    let campaign = Campaign::open(&a.spec)?;
+    let (record, written) = match &a.mcap {
+        Some(path) => {
+            let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+            let dir = dir.unwrap_or(Path::new("."));
+            let (rec, written) = record_run(&campaign, a.index, dir, retainer())?;
+            (rec, written)
+        }
+        None => (run_one(&campaign, a.index, &mut []).0, Vec::new()),
+    };
+    println!("{}", serde_json::to_string_pretty(&record)?);
+    for p in &written {
+        eprintln!("wrote {}", p.display());
+    }
+    // Against a campaign directory: the run must reproduce its recorded metrics bit for bit.
+    let dir = Path::new(&a.spec);
+    if dir.is_dir() {
+        let recorded = read_journal(dir, false)?;
+        if let Some(prev) = recorded.iter().find(|r| r.index == a.index) {
+            if prev.metrics != record.metrics || prev.status != record.status {
+                return Err(CampaignError::NotReproducible { index: a.index }.into());
+            }
+            eprintln!("run {} reproduces its recorded metrics bit for bit", a.index);
+        }
+    }
+    Ok(0)
+}
+
+fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
+    let v = compare::compare(&a.current, &a.baseline)?;
+    let md = v.to_markdown();
+    let json = v.to_json();
+    if let Some(p) = &a.markdown_out {
+        std::fs::write(p, &md).with_context(|| format!("{}", p.display()))?;
+    }
+    if let Some(p) = &a.json_out {
+        std::fs::write(p, &json).with_context(|| format!("{}", p.display()))?;
+    }
+    if a.json {
+        print!("{json}");
+    } else {
+        print!("{md}");
+    }
+    Ok(if v.regression { 1 } else { 0 })
+}
+
+/// A progress bar on a terminal: runs, runs/s, ETA, failures.
+#[derive(Default)]
+struct Bar {
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl Progress for Bar {
+    fn start(&mut self, total: u64, already: u64) {
+        let bar = indicatif::ProgressBar::new(total);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
+        ) {
+            bar.set_style(style);
+        }
+        bar.set_position(already);
+        bar.set_message("0 failed");
+        self.bar = Some(bar);
+    }
+
+    fn update(&mut self, done: u64, failed: u64) {
+        if let Some(b) = &self.bar {
+            b.set_position(done);
+            b.set_message(format!("{failed} failed"));
+        }
+    }
+
+    fn finish(&mut self, done: u64, failed: u64) {
+        if let Some(b) = &self.bar {
+            b.set_position(done);
+            b.finish_with_message(format!("{failed} failed"));
+        }
+    }
+}
+
+/// Plain progress lines (logs, CI): one every 10 % or every 10 s, whichever comes first.
+#[derive(Default)]
+struct Lines {
+    total: u64,
+    already: u64,
+    start: Option<Instant>,
+    last: Option<Instant>,
+    last_done: u64,
+}
+
+impl Lines {
+    fn line(&self, done: u64, failed: u64) {
+        let el = self.start.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        let new = done.saturating_sub(self.already);
+        let rate = if el > 0.0 { new as f64 / el } else { 0.0 };
+        let left = self.total.saturating_sub(done);
+        let eta = if rate > 0.0 {
+            format!("{:.0} s", left as f64 / rate)
+        } else {
+            "?".into()
+        };
+        eprintln!(
+            "campaign: {done}/{} runs, {rate:.1} runs/s, ETA {eta}, {failed} failed",
+            self.total
+        );
+    }
+}
+
+impl Progress for Lines {
+    fn start(&mut self, total: u64, already: u64) {
+        self.total = total;
+        self.already = already;
+        self.start = Some(Instant::now());
+        self.last = self.start;
+        self.last_done = already;
+        eprintln!("campaign: {total} runs in this shard, {already} already recorded");
+    }
+
+    fn update(&mut self, done: u64, failed: u64) {
+        let step = (self.total / 10).max(1);
+        let due = self
+            .last
+            .is_none_or(|t| t.elapsed() >= Duration::from_secs(10));
+        if done >= self.last_done + step || due {
+            self.line(done, failed);
+            self.last = Some(Instant::now());
+            self.last_done = done;
+        }
+    }
+
+    fn finish(&mut self, done: u64, failed: u64) {
+        self.line(done, failed);
+    }
+}
