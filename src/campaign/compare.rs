@@ -79,7 +79,7 @@ pub struct Verdict {
 }
 
 fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
-    let m = Manifest::read(dir)?;
+    let m = Manifest::open(dir)?;
     let r = read_journal(dir, false)?;
     if r.is_empty() {
         return Err(CampaignError::Usage {

@@ -53,7 +53,7 @@ pub fn merge(
     };
     let manifests: Vec<Manifest> = dirs
         .iter()
-        .map(|d| Manifest::read(d))
+        .map(|d| Manifest::open(d))
         .collect::<Result<_, _>>()?;
     let first = &manifests[0];
     for (d, m) in dirs.iter().zip(&manifests).skip(1) {

@@ -189,6 +189,10 @@ pub struct Manifest {
     pub spec_toml: String,
     /// The resolved base scenario (overrides applied).
     pub base_scenario_toml: String,
+    /// Where the base scenario came from (built-in name or file), so that a run rebuilt from
+    /// the manifest reports exactly what the original reported.
+    #[serde(default)]
+    pub base_scenario_source: String,
     pub crate_version: String,
     pub git_revision: String,
     pub shard: Shard,
@@ -210,6 +214,20 @@ impl Manifest {
             line: e.line(),
             message: e.to_string(),
         })
+    }
+
+    /// Read the manifest of a directory named by the user (compare, merge, rerun): a missing
+    /// directory or manifest is bad input, not an I/O failure.
+    pub fn open(dir: &Path) -> Result<Self, CampaignError> {
+        if !dir.join(MANIFEST).is_file() {
+            return Err(CampaignError::Usage {
+                message: format!(
+                    "{}: not a campaign directory (no {MANIFEST})",
+                    dir.display()
+                ),
+            });
+        }
+        Self::read(dir)
     }
 
     pub fn write(&self, dir: &Path) -> Result<(), CampaignError> {

@@ -74,6 +74,7 @@ pub fn new_manifest(campaign: &Campaign, shard: Shard) -> Manifest {
         spec: campaign.spec.clone(),
         spec_toml: campaign.spec_toml.clone(),
         base_scenario_toml: campaign.base.resolved_toml.clone(),
+        base_scenario_source: campaign.base.source.clone(),
         crate_version: env!("CARGO_PKG_VERSION").to_string(),
         git_revision: output::git_revision(),
         shard,

@@ -476,7 +476,13 @@ impl Campaign {
         dir: &Path,
     ) -> Result<Self, CampaignError> {
         let file = dir.join(super::output::MANIFEST).display().to_string();
-        let base = Scenario::from_toml_str(&format!("{file} (base scenario)"), &m.base_scenario_toml)?;
+        let mut base =
+            Scenario::from_toml_str(&format!("{file} (base scenario)"), &m.base_scenario_toml)?;
+        if !m.base_scenario_source.is_empty() {
+            // Messages of a rebuilt run (e.g. an invalid dispersed scenario) name the scenario
+            // as the original run did, so records compare equal.
+            base.source = m.base_scenario_source.clone();
+        }
         let sampler = validate(&file, &m.spec, &base)?;
         let hash = spec_hash(&m.spec, &base);
         if hash != m.spec_hash {
@@ -504,7 +510,7 @@ impl Campaign {
         }
         let p = Path::new(what);
         if p.is_dir() {
-            let m = super::output::Manifest::read(p)?;
+            let m = super::output::Manifest::open(p)?;
             return Self::from_manifest(&m, p);
         }
         Self::load(Some(p))

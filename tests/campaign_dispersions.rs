@@ -1,0 +1,142 @@
+//! Dispersions reach the plant they claim to reach: the values in `runs.csv` equal the
+//! parameters read back from the constructed closed loop, the controller keeps its nominal
+//! model, and a diverging dispersion is a recorded failure, not a crash.
+
+#[path = "common/campaign.rs"]
+mod common;
+
+use common::*;
+use flightbench::campaign::record::dispersed;
+use flightbench::campaign::{Campaign, Distribution, RunStatus, Target};
+use flightbench::model::unsteady::UnsteadyVariation;
+
+/// Parse `runs.csv` (no quoted commas in the numeric columns used here).
+fn csv_rows(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            // The reason column may be quoted; it is empty for completed runs, which are the
+            // rows checked here.
+            l.split(',').map(str::to_string).collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn values_in_runs_csv_are_the_values_the_plant_flies() {
+    // The nightly dispersions plus one of every remaining distribution kind.
+    let extra = r#"
+[[dispersions]]
+target = "plant.ix_scale"
+dist = { kind = "fixed", value = 1.02 }
+[[dispersions]]
+target = "plant.iz_scale"
+dist = { kind = "normal", mean = 1.0, sigma = 0.02 }
+"#;
+    let c = Campaign::from_toml_str("applied.toml", &short_spec_toml(6, extra), None).unwrap();
+    let kinds: Vec<&'static str> = c
+        .spec
+        .dispersions
+        .iter()
+        .map(|d| match d.dist {
+            Distribution::Uniform { .. } => "uniform",
+            Distribution::Normal { .. } => "normal",
+            Distribution::TruncatedNormal { .. } => "truncated_normal",
+            Distribution::LogNormal { .. } => "log_normal",
+            Distribution::Choice { .. } => "choice",
+            Distribution::Fixed { .. } => "fixed",
+        })
+        .collect();
+    for k in ["uniform", "normal", "truncated_normal", "log_normal", "choice", "fixed"] {
+        assert!(kinds.contains(&k), "{k} not exercised");
+    }
+    let dir = fresh_dir("applied/campaign");
+    run_into(&c, &dir, 2);
+    let (header, rows) = csv_rows(&read(&dir, "runs.csv"));
+    let nominal = &c.base;
+    let mut checked = 0;
+    for row in rows.iter().filter(|r| r[2] == "completed").take(4) {
+        let index: u64 = row[0].parse().unwrap();
+        let built = dispersed(&c, index).1.unwrap().build().unwrap();
+        let cl = &built.closed_loop;
+        for d in &c.spec.dispersions {
+            let col = header.iter().position(|h| *h == d.target.path()).unwrap();
+            let in_csv: f64 = row[col].parse().unwrap();
+            let used = d.target.read_back(&built, nominal);
+            // Scale factors are read back as ratios of the true to the nominal parameter: one
+            // rounding each way. Everything else is the field itself.
+            let tol = match d.target {
+                Target::Uncertainty(_)
+                | Target::UnsteadyAScale(_)
+                | Target::UnsteadyBScale
+                | Target::UnsteadyOnsetShiftRad
+                | Target::InitialAltitudeM => 0.0,
+                _ => 1e-12 * in_csv.abs().max(1.0),
+            };
+            assert!(
+                (used - in_csv).abs() <= tol,
+                "run {index} {}: csv {in_csv}, plant/schedule uses {used}",
+                d.target
+            );
+        }
+        // The controller models the nominal airframe and unsteady model: the dispersions are
+        // model errors it does not know.
+        assert_eq!(cl.controller.airframe.mass_kg, nominal.airframe.mass_kg);
+        assert_eq!(cl.controller.airframe.iy, nominal.airframe.iy);
+        assert_eq!(cl.controller.airframe.x_t, nominal.airframe.x_t);
+        assert_eq!(
+            cl.controller.airframe.act_bandwidth,
+            nominal.airframe.act_bandwidth
+        );
+        assert_eq!(cl.controller.unsteady_model, UnsteadyVariation::default());
+        assert_ne!(cl.plant.airframe.mass_kg, nominal.airframe.mass_kg);
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}
+
+#[test]
+fn a_diverging_dispersion_is_a_recorded_failure_and_the_campaign_completes() {
+    // About half the runs fly an unsteady pitching-moment gain a_m five times the model's:
+    // the stall-like pitch-up is more than the actuators can hold.
+    let text = short_spec_toml(8, "").replace(
+        "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"log_normal\", median = 1.0, sigma_ln = 0.10 }",
+        "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"choice\", values = [1.0, 5.0] }",
+    );
+    assert!(text.contains("values = [1.0, 5.0]"));
+    let c = Campaign::from_toml_str("diverging.toml", &text, None).unwrap();
+    let dir = fresh_dir("diverging/campaign");
+    let o = run_into(&c, &dir, 2);
+    assert!(o.complete);
+    assert_eq!(o.summary.runs, 8);
+    let recs = flightbench::campaign::output::read_journal(&dir, false).unwrap();
+    let extreme: Vec<_> = recs
+        .iter()
+        .filter(|r| {
+            r.values
+                .iter()
+                .any(|(t, v)| t.path() == "unsteady.a_scale[3]" && *v == 5.0)
+        })
+        .collect();
+    assert!(!extreme.is_empty(), "no run drew the extreme value");
+    for r in &extreme {
+        match &r.status {
+            RunStatus::Diverged { t_s, reason } => {
+                assert!(*t_s > 0.0 && *t_s < 8.0, "run {}: t = {t_s}", r.index);
+                assert!(!reason.is_empty());
+            }
+            other => panic!("run {} with a_m x 5: {other:?}", r.index),
+        }
+        assert!(!r.passed);
+    }
+    assert_eq!(o.summary.diverged, extreme.len());
+    let csv = read(&dir, "runs.csv");
+    assert!(csv.lines().any(|l| l.contains(",diverged,false,diverged at t = ")));
+}
