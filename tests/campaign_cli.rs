@@ -59,7 +59,10 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     );
     expect_usage_error(
         "negative-sigma",
-        &base.replace("mean = -0.01, sigma = 0.005", "mean = -0.01, sigma = -0.005"),
+        &base.replace(
+            "mean = -0.01, sigma = 0.005",
+            "mean = -0.01, sigma = -0.005",
+        ),
         &[],
         &["spec.toml", "dispersions[0].dist.sigma", "-0.005", ">= 0"],
     );
@@ -78,7 +81,11 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     expect_usage_error("zero-runs-flag", &base, &["--runs", "0"], &["runs", "0"]);
     expect_usage_error(
         "unknown-scenario",
-        &base.replacen("scenario = \"herbst-case1\"", "scenario = \"herbst-case9\"", 1),
+        &base.replacen(
+            "scenario = \"herbst-case1\"",
+            "scenario = \"herbst-case9\"",
+            1,
+        ),
         &[],
         &["herbst-case9"],
     );
@@ -130,10 +137,20 @@ fn a_killed_campaign_resumed_equals_the_uninterrupted_one() {
         ["campaign", "run", spec.to_str().unwrap(), "--out"]
             .iter()
             .map(|s| s.to_string())
-            .chain([out.display().to_string(), "--threads".into(), "1".into(), "-q".into()])
+            .chain([
+                out.display().to_string(),
+                "--threads".into(),
+                "1".into(),
+                "-q".into(),
+            ])
             .collect()
     };
-    let o = flightbench(&run_args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+    let o = flightbench(
+        &run_args(&whole)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 
     // Kill the process once some runs are recorded, without warning.
@@ -167,7 +184,12 @@ fn a_killed_campaign_resumed_equals_the_uninterrupted_one() {
         f.write_all(b"{\"index\":119,\"seed\":2021").unwrap();
     }
     // Without --resume the directory is refused.
-    let o = flightbench(&run_args(&killed).iter().map(String::as_str).collect::<Vec<_>>());
+    let o = flightbench(
+        &run_args(&killed)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--resume"), "{}", stderr(&o));
 
@@ -213,12 +235,21 @@ fn merge_refuses_mismatched_specs_overlaps_and_gaps() {
     let alien = shard_dir(&other, "merge/alien", Shard::new(2, 3).unwrap());
     let half = shard_dir(&c, "merge/half", Shard::new(0, 2).unwrap());
 
-    let err = merge(&[s0.clone(), s1.clone(), alien.clone()], &fresh_dir("merge/o1"), &JsonRetainer)
-        .unwrap_err();
+    let err = merge(
+        &[s0.clone(), s1.clone(), alien.clone()],
+        &fresh_dir("merge/o1"),
+        &JsonRetainer,
+    )
+    .unwrap_err();
     assert!(matches!(err, CampaignError::HashMismatch { .. }), "{err}");
     assert!(err.to_string().contains("alien"), "{err}");
 
-    let err = merge(&[s0.clone(), s1.clone()], &fresh_dir("merge/o2"), &JsonRetainer).unwrap_err();
+    let err = merge(
+        &[s0.clone(), s1.clone()],
+        &fresh_dir("merge/o2"),
+        &JsonRetainer,
+    )
+    .unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("gaps") && msg.contains("2, 5, 8, 11"), "{msg}");
 
@@ -229,7 +260,10 @@ fn merge_refuses_mismatched_specs_overlaps_and_gaps() {
     )
     .unwrap_err();
     let msg = err.to_string();
-    assert!(msg.contains("overlap") && msg.contains("0, 2, 4, 6, 8, 10"), "{msg}");
+    assert!(
+        msg.contains("overlap") && msg.contains("0, 2, 4, 6, 8, 10"),
+        "{msg}"
+    );
     assert!(msg.contains("half"), "{msg}");
 
     // Through the binary: exit 2 and the same message.
@@ -271,8 +305,15 @@ fn shards_come_from_cluster_environments() {
                 .map(|(_, v)| v.to_string())
         }
     };
-    let s = Shard::resolve(None, None, env(&[("SLURM_ARRAY_TASK_ID", "3"), ("SLURM_ARRAY_TASK_COUNT", "8")]))
-        .unwrap();
+    let s = Shard::resolve(
+        None,
+        None,
+        env(&[
+            ("SLURM_ARRAY_TASK_ID", "3"),
+            ("SLURM_ARRAY_TASK_COUNT", "8"),
+        ]),
+    )
+    .unwrap();
     assert_eq!(s, Shard::new(3, 8).unwrap());
     let s = Shard::resolve(
         None,

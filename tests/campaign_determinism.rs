@@ -38,7 +38,11 @@ fn thread_count_shards_and_extension_give_identical_results() {
     let summary = read(&one, "summary.json");
     assert_eq!(csv.lines().count(), 41, "header + 40 rows");
     assert_eq!(csv, read(&two, "runs.csv"), "1 vs 2 threads: runs.csv");
-    assert_eq!(summary, read(&two, "summary.json"), "1 vs 2 threads: summary");
+    assert_eq!(
+        summary,
+        read(&two, "summary.json"),
+        "1 vs 2 threads: summary"
+    );
 
     // Three shards, run out of order, merged.
     let mut shards: Vec<PathBuf> = Vec::new();
@@ -58,7 +62,11 @@ fn thread_count_shards_and_extension_give_identical_results() {
     let merged = fresh_dir("det/merged");
     merge(&shards, &merged, &JsonRetainer).unwrap();
     assert_eq!(csv, read(&merged, "runs.csv"), "merged shards: runs.csv");
-    assert_eq!(summary, read(&merged, "summary.json"), "merged shards: summary");
+    assert_eq!(
+        summary,
+        read(&merged, "summary.json"),
+        "merged shards: summary"
+    );
     assert_eq!(mcap_listing(&one), mcap_listing(&merged));
     let mut stems: Vec<String> = mcap_listing(&one)
         .iter()

@@ -54,7 +54,14 @@ dist = { kind = "normal", mean = 1.0, sigma = 0.02 }
             Distribution::Fixed { .. } => "fixed",
         })
         .collect();
-    for k in ["uniform", "normal", "truncated_normal", "log_normal", "choice", "fixed"] {
+    for k in [
+        "uniform",
+        "normal",
+        "truncated_normal",
+        "log_normal",
+        "choice",
+        "fixed",
+    ] {
         assert!(kinds.contains(&k), "{k} not exercised");
     }
     let dir = fresh_dir("applied/campaign");
@@ -138,5 +145,7 @@ fn a_diverging_dispersion_is_a_recorded_failure_and_the_campaign_completes() {
     }
     assert_eq!(o.summary.diverged, extreme.len());
     let csv = read(&dir, "runs.csv");
-    assert!(csv.lines().any(|l| l.contains(",diverged,false,diverged at t = ")));
+    assert!(csv
+        .lines()
+        .any(|l| l.contains(",diverged,false,diverged at t = ")));
 }

@@ -18,7 +18,12 @@ fn find_chromium() -> Option<PathBuf> {
     }
     let path = std::env::var_os("PATH")?;
     for dir in std::env::split_paths(&path) {
-        for name in ["chromium", "chromium-browser", "google-chrome", "google-chrome-stable"] {
+        for name in [
+            "chromium",
+            "chromium-browser",
+            "google-chrome",
+            "google-chrome-stable",
+        ] {
             let p = dir.join(name);
             if p.is_file() {
                 return Some(p);
@@ -76,7 +81,10 @@ fn report_renders_every_plot_without_console_errors() {
     );
     let c = flightbench::campaign::Campaign::from_toml_str("report.toml", &text, None).unwrap();
     let o = run_into(&c, &dir, 2);
-    assert!(o.summary.failed > 0 && o.summary.passed > 0, "want both outcomes");
+    assert!(
+        o.summary.failed > 0 && o.summary.passed > 0,
+        "want both outcomes"
+    );
     let report = dir.join("report.html");
     let html = std::fs::read_to_string(&report).unwrap();
     for forbidden in ["http://", "https://", "<link", "src=\""] {
@@ -109,7 +117,10 @@ fn report_renders_every_plot_without_console_errors() {
         .filter(|l| l.contains("CONSOLE") || l.contains("Uncaught"))
         .filter(|l| l.contains("ERROR") || l.contains("Uncaught") || l.contains("error"))
         .collect();
-    assert!(console_errors.is_empty(), "console errors: {console_errors:?}");
+    assert!(
+        console_errors.is_empty(),
+        "console errors: {console_errors:?}"
+    );
 
     let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("campaign-report.png");
     let _ = std::fs::remove_file(&shot);

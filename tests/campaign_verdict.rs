@@ -101,7 +101,10 @@ fn demonstrated_pass_rate_is_the_binomial_bound() {
     for (passed, n, conf) in [(95u64, 100u64, 0.90), (480, 500, 0.95), (7, 10, 0.5)] {
         let p = demonstrated_pass_rate(passed, n, conf);
         let tail = binomial_upper_tail(passed, n, p);
-        assert!((tail - (1.0 - conf)).abs() < 1e-9, "{passed}/{n}: p {p}, tail {tail}");
+        assert!(
+            (tail - (1.0 - conf)).abs() < 1e-9,
+            "{passed}/{n}: p {p}, tail {tail}"
+        );
     }
     // One failure allowed: the least n with P(F <= 1 | n, 0.01) <= 0.10.
     let n = runs_needed(0.99, 0.90, 1);

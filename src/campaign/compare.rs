@@ -126,7 +126,11 @@ fn shift(base: Option<f64>, cur: Option<f64>, floor: f64) -> Option<f64> {
         return Some(0.0);
     }
     if !c.is_finite() || !b.is_finite() {
-        return Some(if c > b { f64::INFINITY } else { f64::NEG_INFINITY });
+        return Some(if c > b {
+            f64::INFINITY
+        } else {
+            f64::NEG_INFINITY
+        });
     }
     Some((c - b) / b.abs().max(floor))
 }

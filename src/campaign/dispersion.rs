@@ -610,7 +610,10 @@ mod tests {
                     Some((k, i)) => (k, i.trim_end_matches(']').parse::<usize>().ok()),
                     None => (part, None),
                 };
-                cur = cur.get(key).cloned().unwrap_or_else(|| panic!("{t}: {key}"));
+                cur = cur
+                    .get(key)
+                    .cloned()
+                    .unwrap_or_else(|| panic!("{t}: {key}"));
                 if let Some(i) = index {
                     cur = cur.get(i).cloned().unwrap();
                 }

@@ -5,9 +5,7 @@
 //! index 0..N exactly once; otherwise the error lists the offending directories, overlapping
 //! indices or gaps.
 
-use super::output::{
-    read_journal, write_journal, Manifest, Shard, RETAINED_DIR,
-};
+use super::output::{read_journal, write_journal, Manifest, Shard, RETAINED_DIR};
 use super::retain::{retain_runs, run_stem, Retainer};
 use super::runner::write_tables;
 use super::spec::Campaign;
@@ -96,7 +94,10 @@ pub fn merge(
     for (k, d) in dirs.iter().enumerate() {
         for r in read_journal(d, false)? {
             if let Some(&prev) = owner.get(&r.index) {
-                overlaps.entry(r.index).or_insert_with(|| vec![prev]).push(k);
+                overlaps
+                    .entry(r.index)
+                    .or_insert_with(|| vec![prev])
+                    .push(k);
                 continue;
             }
             owner.insert(r.index, k);

@@ -109,7 +109,10 @@ pub enum Better {
 pub enum Metric {
     Scalar(ScalarMetric),
     /// Saturation statistic `field` of actuator `actuator` (state order, < [`N_ACT`]).
-    Actuator { actuator: usize, field: SatField },
+    Actuator {
+        actuator: usize,
+        field: SatField,
+    },
 }
 
 impl Metric {

@@ -37,7 +37,7 @@ pub mod spec;
 pub mod stats;
 pub mod summary;
 
-pub use dispersion::{Distribution, Dispersion, Target};
+pub use dispersion::{Dispersion, Distribution, Target};
 pub use metric::Metric;
 pub use output::Shard;
 pub use record::{RunRecord, RunStatus};
@@ -63,7 +63,9 @@ pub enum CampaignError {
         line: usize,
         message: String,
     },
-    #[error("{dir}: already holds a campaign; pass --resume to continue it or choose another --out")]
+    #[error(
+        "{dir}: already holds a campaign; pass --resume to continue it or choose another --out"
+    )]
     OutputExists { dir: String },
     #[error("{dir}: spec hash {found} differs from {expected}: not the same campaign")]
     HashMismatch {

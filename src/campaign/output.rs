@@ -71,7 +71,9 @@ impl Shard {
             value: s.to_string(),
             reason: reason.to_string(),
         };
-        let (i, n) = s.split_once('/').ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
         let index: u64 = i.trim().parse().map_err(|_| bad("I is not a number"))?;
         let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
         Self::new(index, count).map_err(|r| bad(&r))

@@ -174,10 +174,17 @@ pub fn run_one(
 
 /// The `runs.csv` header for these dispersed targets.
 pub fn csv_header(targets: &[Target]) -> String {
-    let mut cols: Vec<String> = ["index", "seed", "status", "passed", "reason", "failed_criteria"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut cols: Vec<String> = [
+        "index",
+        "seed",
+        "status",
+        "passed",
+        "reason",
+        "failed_criteria",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     cols.extend(targets.iter().map(Target::column));
     cols.extend(Metric::all().iter().map(Metric::name));
     cols.push("steps".into());

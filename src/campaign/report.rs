@@ -28,7 +28,7 @@ fn esc(s: &str) -> String {
 fn fmt_num(v: Option<f64>) -> String {
     match v {
         None => "–".into(),
-        Some(x) if x == 0.0 => "0".into(),
+        Some(0.0) => "0".into(),
         Some(x) if x.abs() >= 1e5 || x.abs() < 1e-3 => format!("{x:.3e}"),
         Some(x) => format!("{x:.4}"),
     }
@@ -279,7 +279,7 @@ const SCRIPT: &str = r#"
 fn stats_row(out: &mut String, name: &str, d: &Describe) {
     let _ = write!(
         out,
-        "<tr><td class=s>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+        "<tr><td class=s>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
         esc(name),
         d.count,
         d.never,
@@ -291,7 +291,6 @@ fn stats_row(out: &mut String, name: &str, d: &Describe) {
         fmt_num(d.p95),
         fmt_num(d.p99),
         fmt_num(d.max),
-        ""
     );
 }
 
@@ -340,7 +339,7 @@ pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> 
         h.push_str("</table>");
     }
 
-    h.push_str("<h2>Key metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th></th></tr>");
+    h.push_str("<h2>Key metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th></tr>");
     for m in &spec.report.metrics {
         if let Some(d) = summary.metrics.get(&m.name()) {
             stats_row(&mut h, &m.name(), d);
@@ -437,13 +436,13 @@ pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> 
         );
     }
     h.push_str("</table>");
-    h.push_str("<h2>All metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th></th></tr>");
+    h.push_str("<h2>All metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th></tr>");
     for m in Metric::all() {
         if let Some(d) = summary.metrics.get(&m.name()) {
             stats_row(&mut h, &m.name(), d);
         }
     }
     h.push_str("</table>");
-    let _ = write!(h, "<script>{SCRIPT}</script></body></html>\n");
+    let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
 }

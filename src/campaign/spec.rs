@@ -230,7 +230,11 @@ impl Campaign {
     }
 
     /// Parse and validate spec text; `dir` resolves a relative scenario file.
-    pub fn from_toml_str(file: &str, text: &str, dir: Option<&Path>) -> Result<Self, CampaignError> {
+    pub fn from_toml_str(
+        file: &str,
+        text: &str,
+        dir: Option<&Path>,
+    ) -> Result<Self, CampaignError> {
         let spec: CampaignSpec = crate::config::parse_toml(file, text)?;
         let scenario_ref = if Scenario::builtin_names().contains(&spec.scenario.as_str()) {
             spec.scenario.clone()
@@ -343,13 +347,19 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
         }
     }
     if s.report.metrics.is_empty() {
-        return Err(v.error("report.metrics", "[]", "needs at least one metric").into());
+        return Err(v
+            .error("report.metrics", "[]", "needs at least one metric")
+            .into());
     }
     let vd = &s.verdict;
     for m in &vd.metrics {
         if m.better() == Better::Neither {
             return Err(v
-                .error("verdict.metrics", m, "this metric has no better direction to compare")
+                .error(
+                    "verdict.metrics",
+                    m,
+                    "this metric has no better direction to compare",
+                )
                 .into());
         }
     }
@@ -396,7 +406,9 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
         let mut spec = base.spec.clone();
         let typical = d.dist.typical();
         if let Err(reason) = d.target.apply(&mut spec, typical) {
-            return Err(v.error(&format!("{field}.target"), d.target, &reason).into());
+            return Err(v
+                .error(&format!("{field}.target"), d.target, &reason)
+                .into());
         }
         if let Err(e) = base.with_spec(spec) {
             return Err(v
@@ -471,10 +483,7 @@ impl Campaign {
     /// The campaign recorded in an output directory's manifest (for rerun, merge and resume
     /// from a directory): the effective spec and the resolved base scenario, checked against
     /// the recorded hash.
-    pub fn from_manifest(
-        m: &super::output::Manifest,
-        dir: &Path,
-    ) -> Result<Self, CampaignError> {
+    pub fn from_manifest(m: &super::output::Manifest, dir: &Path) -> Result<Self, CampaignError> {
         let file = dir.join(super::output::MANIFEST).display().to_string();
         let mut base =
             Scenario::from_toml_str(&format!("{file} (base scenario)"), &m.base_scenario_toml)?;

@@ -342,7 +342,10 @@ mod tests {
             } else {
                 1.0 - normal_sf(x)
             };
-            assert!((back - p).abs() <= 4e-16_f64.max(p * 1e-13), "{p}: {x} {back}");
+            assert!(
+                (back - p).abs() <= 4e-16_f64.max(p * 1e-13),
+                "{p}: {x} {back}"
+            );
         }
         assert!((normal_quantile(0.975) - 1.959963984540054).abs() < 1e-14);
     }

@@ -43,10 +43,9 @@ pub fn select_retained(records: &[RunRecord], retention: &Retention) -> Vec<u64>
             .filter(|r| !r.passed)
             .map(|r| r.index)
             .collect(),
-        Retention::WorstK { k, metric } => rank_worst(records, metric)
-            .into_iter()
-            .take(*k)
-            .collect(),
+        Retention::WorstK { k, metric } => {
+            rank_worst(records, metric).into_iter().take(*k).collect()
+        }
         Retention::None => Vec::new(),
     };
     v.sort_unstable();
@@ -178,7 +177,8 @@ impl Summary {
             };
             let mag = get(|s| s.mag_sat_fraction);
             let rate = get(|s| s.rate_sat_fraction);
-            let longest: Vec<Option<f64>> = get(|s| s.longest_sat_s).into_iter().map(Some).collect();
+            let longest: Vec<Option<f64>> =
+                get(|s| s.longest_sat_s).into_iter().map(Some).collect();
             let episodes = get(|s| s.sat_episodes as f64);
             let mean = |v: &[f64]| {
                 if v.is_empty() {

@@ -191,7 +191,10 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
             if prev.metrics != record.metrics || prev.status != record.status {
                 return Err(CampaignError::NotReproducible { index: a.index }.into());
             }
-            eprintln!("run {} reproduces its recorded metrics bit for bit", a.index);
+            eprintln!(
+                "run {} reproduces its recorded metrics bit for bit",
+                a.index
+            );
         }
     }
     Ok(0)
