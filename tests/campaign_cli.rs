@@ -101,6 +101,12 @@ fn bad_input_is_a_clear_error_with_exit_2() {
         &[],
         &["spec.toml", "uncertainty.d_cq"],
     );
+    expect_usage_error(
+        "retention-fields-for-another-policy",
+        &base.replacen("policy = \"worst-k\"", "policy = \"none\"", 1),
+        &[],
+        &["spec.toml", "retention", "worst-k"],
+    );
     expect_usage_error("bad-shard", &base, &["--shard", "3/3"], &["3/3"]);
     // A spec file that does not exist.
     let o = flightbench(&["campaign", "run", "/nonexistent/spec.toml", "-q"]);

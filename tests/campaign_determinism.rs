@@ -96,6 +96,11 @@ fn thread_count_shards_and_extension_give_identical_results() {
     assert_eq!(o.timing.runs_executed, 20, "only the new indices run");
     assert_eq!(csv, read(&ext, "runs.csv"), "extended: runs.csv");
     assert_eq!(summary, read(&ext, "summary.json"), "extended: summary");
+    assert_eq!(
+        mcap_listing(&ext),
+        mcap_listing(&one),
+        "extended: the retained runs are the worst of all 40"
+    );
 
     // Rerun: every recorded run reproduces bit for bit (f64 equality on every metric, and
     // the same JSON text).

@@ -168,3 +168,27 @@ pub fn retain_runs(
     all.sort();
     Ok(all)
 }
+
+/// Remove retained files of runs no longer selected (after an extension the worst k may be
+/// other runs). Only `run-NNNNNN.*` files are touched.
+pub fn prune(dir: &Path, keep: &[u64]) -> Result<(), CampaignError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let index = name
+            .strip_prefix("run-")
+            .and_then(|r| r.split('.').next())
+            .and_then(|n| n.parse::<u64>().ok());
+        if let Some(i) = index {
+            if !keep.contains(&i) {
+                std::fs::remove_file(e.path()).map_err(|err| CampaignError::Io {
+                    path: e.path().display().to_string(),
+                    message: err.to_string(),
+                })?;
+            }
+        }
+    }
+    Ok(())
+}

@@ -250,6 +250,7 @@ pub fn run_campaign(
     )?;
     let retained = if complete && !retain_all {
         let sel = select_retained(&records, &campaign.spec.retention);
+        super::retain::prune(&retained_dir, &sel)?;
         pool.install(|| super::retain::retain_runs(campaign, out, &records, &sel, retainer))?
     } else {
         Vec::new()

@@ -99,9 +99,11 @@ impl<'de> Deserialize<'de> for Criterion {
     }
 }
 
-/// Which runs keep their full record (telemetry) in `mcap/`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "policy", rename_all = "kebab-case", deny_unknown_fields)]
+/// Which runs keep their full record (telemetry) in `mcap/`. Written `policy = "all" |
+/// "failed" | "none"`, or `policy = "worst-k"` with `k` and `metric`; `k`/`metric` with another
+/// policy are errors (they would be silently ignored).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "policy", rename_all = "kebab-case")]
 pub enum Retention {
     All,
     Failed,
@@ -111,6 +113,54 @@ pub enum Retention {
         metric: Metric,
     },
     None,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum PolicyName {
+    All,
+    Failed,
+    WorstK,
+    None,
+}
+
+/// The retention table as written.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RetentionTable {
+    policy: PolicyName,
+    k: Option<usize>,
+    metric: Option<Metric>,
+}
+
+impl<'de> Deserialize<'de> for Retention {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let t = RetentionTable::deserialize(d)?;
+        let name = match t.policy {
+            PolicyName::All => "all",
+            PolicyName::Failed => "failed",
+            PolicyName::None => "none",
+            PolicyName::WorstK => {
+                return match (t.k, t.metric) {
+                    (Some(k), Some(metric)) => Ok(Retention::WorstK { k, metric }),
+                    _ => Err(D::Error::custom(
+                        "policy \"worst-k\" needs both `k` and `metric`",
+                    )),
+                };
+            }
+        };
+        if t.k.is_some() || t.metric.is_some() {
+            return Err(D::Error::custom(format!(
+                "`k` and `metric` apply only to policy \"worst-k\", not \"{name}\""
+            )));
+        }
+        Ok(match t.policy {
+            PolicyName::All => Retention::All,
+            PolicyName::Failed => Retention::Failed,
+            _ => Retention::None,
+        })
+    }
 }
 
 /// Which runs the summary lists as worst.
