@@ -20,3 +20,4 @@ pub mod metrics;
 pub mod model;
 pub mod paper;
 pub mod sim;
+pub mod telemetry;

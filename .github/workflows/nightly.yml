@@ -23,11 +23,11 @@ jobs:
         run: rustup show && cargo --version
 
       - name: Build
+        env:
+          FLIGHTBENCH_GIT_REVISION: ${{ github.sha }}
         run: cargo build --release --locked
 
       - name: Run the default campaign
-        env:
-          FLIGHTBENCH_GIT_REV: ${{ github.sha }}
         run: ./target/release/flightbench campaign run --out campaign-out
 
       - name: Fetch the last baseline

@@ -41,7 +41,7 @@ pub use dispersion::{Dispersion, Distribution, Target};
 pub use metric::Metric;
 pub use output::Shard;
 pub use record::{RunRecord, RunStatus};
-pub use retain::{JsonRetainer, Retainer};
+pub use retain::{JsonRetainer, McapRetainer, Retainer};
 pub use spec::{Campaign, CampaignSpec, DEFAULT_SPEC_TOML};
 pub use summary::Summary;
 

@@ -175,6 +175,12 @@ pub struct Timing {
     pub sim_wall_s: f64,
     /// Peak resident memory of the process [MB] (Linux VmHWM), if known.
     pub peak_rss_mb: Option<f64>,
+    /// Wall time of writing the tables and report [s] (after the runs).
+    #[serde(default)]
+    pub tables_wall_s: f64,
+    /// Wall time of retention [s]: the selected runs flown again with the recorder attached.
+    #[serde(default)]
+    pub retain_wall_s: f64,
 }
 
 /// `manifest.json`.
@@ -238,38 +244,10 @@ impl Manifest {
     }
 }
 
-/// The git revision of the source tree: `FLIGHTBENCH_GIT_REV` if set (CI, packaged builds),
-/// else `git rev-parse HEAD` in the crate's source directory (with `-dirty` for local changes),
-/// else `unknown`.
+/// The git revision of this build (captured by the build script, `FLIGHTBENCH_GIT_REVISION`
+/// overrides it at build time), so a deployed binary reports the revision it was built from.
 pub fn git_revision() -> String {
-    if let Ok(r) = std::env::var("FLIGHTBENCH_GIT_REV") {
-        if !r.trim().is_empty() {
-            return r.trim().to_string();
-        }
-    }
-    let dir = env!("CARGO_MANIFEST_DIR");
-    let run = |args: &[&str]| {
-        std::process::Command::new("git")
-            .arg("-C")
-            .arg(dir)
-            .args(args)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match run(&["rev-parse", "HEAD"]) {
-        Some(rev) if !rev.is_empty() => {
-            let dirty = run(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
-            if dirty {
-                format!("{rev}-dirty")
-            } else {
-                rev
-            }
-        }
-        _ => String::from("unknown"),
-    }
+    crate::telemetry::provenance::GIT_REVISION.to_string()
 }
 
 /// The append-only journal of finished runs.

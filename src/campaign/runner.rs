@@ -241,6 +241,7 @@ pub fn run_campaign(
     let records = read_journal(out, false)?;
     let complete = records.len() as u64 == total;
     progress.finish(records.len() as u64, failed);
+    let tables_start = Instant::now();
     let summary = write_tables(
         &campaign.spec,
         &campaign.hash,
@@ -248,6 +249,8 @@ pub fn run_campaign(
         out,
         &records,
     )?;
+    let tables_wall_s = tables_start.elapsed().as_secs_f64();
+    let retain_start = Instant::now();
     let retained = if complete && !retain_all {
         let sel = select_retained(&records, &campaign.spec.retention);
         super::retain::prune(&retained_dir, &sel)?;
@@ -266,6 +269,8 @@ pub fn run_campaign(
         },
         sim_wall_s,
         peak_rss_mb: peak_rss_mb(),
+        tables_wall_s,
+        retain_wall_s: retain_start.elapsed().as_secs_f64(),
     };
     manifest.state = if complete { "complete" } else { "running" }.into();
     manifest.timing = Some(timing);

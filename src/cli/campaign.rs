@@ -4,9 +4,9 @@
 use anyhow::Context;
 use flightbench::campaign::output::{read_journal, Shard};
 use flightbench::campaign::record::run_one;
-use flightbench::campaign::retain::{record_run, Retainer};
+use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
 use flightbench::campaign::runner::{run_campaign, Progress, RunOptions};
-use flightbench::campaign::{compare, merge, Campaign, CampaignError, JsonRetainer};
+use flightbench::campaign::{compare, merge, Campaign, CampaignError, McapRetainer};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -62,7 +62,7 @@ pub struct RerunArgs {
     /// The run index.
     #[arg(long)]
     pub index: u64,
-    /// Also write the run's full record (telemetry) to this path.
+    /// Also write every channel of the run to this MCAP file (must not exist).
     #[arg(long, value_name = "PATH")]
     pub mcap: Option<PathBuf>,
 }
@@ -118,9 +118,9 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
     }
 }
 
-/// How retained runs are written.
+/// How retained runs are written: every channel to MCAP.
 fn retainer() -> &'static dyn Retainer {
-    &JsonRetainer
+    &McapRetainer
 }
 
 fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
@@ -170,19 +170,15 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
 
 fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     let campaign = Campaign::open(&a.spec)?;
-    let (record, written) = match &a.mcap {
+    let record = match &a.mcap {
         Some(path) => {
-            let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-            let dir = dir.unwrap_or(Path::new("."));
-            let (rec, written) = record_run(&campaign, a.index, dir, retainer())?;
-            (rec, written)
+            let rec = rerun_to_mcap(&campaign, a.index, path)?;
+            eprintln!("wrote {}", path.display());
+            rec
         }
-        None => (run_one(&campaign, a.index, &mut []).0, Vec::new()),
+        None => run_one(&campaign, a.index, &mut []).0,
     };
     println!("{}", serde_json::to_string_pretty(&record)?);
-    for p in &written {
-        eprintln!("wrote {}", p.display());
-    }
     // Against a campaign directory: the run must reproduce its recorded metrics bit for bit.
     let dir = Path::new(&a.spec);
     if dir.is_dir() {
