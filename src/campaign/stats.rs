@@ -354,7 +354,9 @@ mod tests {
     fn percentiles_match_numpy_type7() {
         let v = [1.0, 2.0, 3.0, 4.0, 10.0];
         assert_eq!(quantile_sorted(&v, 0.5), Some(3.0));
-        assert_eq!(quantile_sorted(&v, 0.95), Some(4.0 + 0.8 * 6.0));
+        // h = 4 · 0.95 = 3.8: 4 + 0.8 · (10 − 4), up to the rounding of h.
+        let p95 = quantile_sorted(&v, 0.95).unwrap();
+        assert!((p95 - 8.8).abs() < 1e-12, "{p95}");
         assert_eq!(quantile_sorted(&v, 0.0), Some(1.0));
     }
 
