@@ -75,11 +75,21 @@ fn thread_count_shards_and_extension_give_identical_results() {
     stems.dedup();
     assert_eq!(stems.len(), 3, "worst-k retention, k = 3: {stems:?}");
     let worst3: Vec<String> = {
-        let mut v: Vec<u64> = o1.summary.worst.iter().take(3).map(|w| w.index).collect();
+        let mut v: Vec<u64> = o1
+            .summary
+            .worst
+            .iter()
+            .filter(|w| w.status != "invalid")
+            .take(3)
+            .map(|w| w.index)
+            .collect();
         v.sort_unstable();
         v.iter().map(|i| format!("run-{i:06}")).collect()
     };
-    assert_eq!(stems, worst3, "the retained runs are the worst by rmse_deg");
+    assert_eq!(
+        stems, worst3,
+        "the retained runs are the worst that flew, by rmse_deg"
+    );
 
     // Extending 20 → 40 runs adds indices 20..40 whose draws equal the fresh campaign's.
     let ext = fresh_dir("det/extended");

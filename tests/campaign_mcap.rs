@@ -23,8 +23,16 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
     let o = run_campaign(&c, &dir, &opts, &mut NoProgress, &McapRetainer).unwrap();
     assert!(o.complete);
     let records = read_journal(&dir, false).unwrap();
+    // The 3 worst runs that flew (a run whose scenario cannot be built has no telemetry).
     let worst: Vec<u64> = {
-        let mut v: Vec<u64> = o.summary.worst.iter().take(3).map(|w| w.index).collect();
+        let mut v: Vec<u64> = o
+            .summary
+            .worst
+            .iter()
+            .filter(|w| w.status != "invalid")
+            .take(3)
+            .map(|w| w.index)
+            .collect();
         v.sort_unstable();
         v
     };
@@ -44,7 +52,8 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
         })
         .collect();
     let want: Vec<String> = built.iter().map(|i| format!("run-{i:06}.mcap")).collect();
-    assert_eq!(mcaps, want, "one MCAP per retained run that could be built");
+    assert_eq!(want.len(), 3);
+    assert_eq!(mcaps, want, "one MCAP per retained run");
     assert!(!want.is_empty());
     assert!(
         !std::fs::read_dir(dir.join("mcap"))

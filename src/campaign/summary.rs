@@ -43,8 +43,19 @@ pub fn select_retained(records: &[RunRecord], retention: &Retention) -> Vec<u64>
             .filter(|r| !r.passed)
             .map(|r| r.index)
             .collect(),
+        // The k worst runs that flew (a run whose scenario could not be built has no
+        // telemetry to keep; it is listed in the summary's worst runs instead).
         Retention::WorstK { k, metric } => {
-            rank_worst(records, metric).into_iter().take(*k).collect()
+            let flew: std::collections::BTreeSet<u64> = records
+                .iter()
+                .filter(|r| r.metrics.is_some())
+                .map(|r| r.index)
+                .collect();
+            rank_worst(records, metric)
+                .into_iter()
+                .filter(|i| flew.contains(i))
+                .take(*k)
+                .collect()
         }
         Retention::None => Vec::new(),
     };
