@@ -1,6 +1,7 @@
 //! Command-line interface: clap definitions and printing only. Every computation is a library
 //! call that tests reach directly.
 
+mod campaign;
 mod demo;
 mod golden;
 mod paper;
@@ -46,6 +47,11 @@ pub enum Command {
         #[command(subcommand)]
         command: golden::GoldenCommand,
     },
+    /// Monte Carlo campaigns: run, show-default, rerun, merge, compare.
+    Campaign {
+        #[command(subcommand)]
+        command: campaign::CampaignCommand,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -82,6 +88,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Golden { command } => golden::run(&command),
         Command::Inspect(args) => telemetry::inspect(&args),
         Command::Export(args) => telemetry::export(&args),
+        Command::Campaign { command } => campaign::run(command),
     }
 }
 

@@ -4,7 +4,7 @@
 use super::closed_loop::Frame;
 use super::divergence::Divergence;
 use super::run::simulate_until;
-use super::scenario::{Scenario, ScenarioError};
+use super::scenario::{BuiltScenario, Scenario, ScenarioError};
 use crate::metrics::{MetricReport, MetricSample, Metrics, MomentEffectiveness};
 use crate::model::airframe::Airframe;
 use serde::Serialize;
@@ -98,7 +98,28 @@ pub fn run_scenario_until(
     stop: Option<&AtomicBool>,
 ) -> Result<RunResult, ScenarioError> {
     let built = scenario.build()?;
-    let af = &scenario.airframe;
+    run_built_until(scenario, &built, sinks, stop)
+}
+
+/// Run an already built scenario (`built` from `scenario.build()`, possibly with a smaller
+/// `n_steps` as a step budget). Saturation and effectiveness metrics use the plant's (true)
+/// airframe.
+pub fn run_built(
+    scenario: &Scenario,
+    built: &BuiltScenario,
+    sinks: &mut [&mut dyn Sink],
+) -> Result<RunResult, ScenarioError> {
+    run_built_until(scenario, built, sinks, None)
+}
+
+/// [`run_built`] that also ends, as an interrupted run, once `stop` is set.
+pub fn run_built_until(
+    scenario: &Scenario,
+    built: &BuiltScenario,
+    sinks: &mut [&mut dyn Sink],
+    stop: Option<&AtomicBool>,
+) -> Result<RunResult, ScenarioError> {
+    let af = &built.closed_loop.plant.airframe;
     let mut metrics = Metrics::from_airframe(built.step_s, af).map_err(|e| {
         crate::config::Validator::new(&scenario.source).error(
             "step_s",
