@@ -364,3 +364,36 @@ fn cli_bless_is_refused_under_ci_and_check_reports_exit_codes() {
     let o = flightbench(&["golden", "check", "no-such", "--dir", dir], None);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn a_tiny_perturbation_stays_within_a_thousandth_of_the_default_bands() {
+    // The README's cross-machine argument: with every default band scaled by 1e-3 and no
+    // time tolerance, a 1e-12 relative perturbation still matches everywhere.
+    use flightbench::golden::tolerance::{default_path_rules, PathRule};
+    let tight: Vec<PathRule> = default_path_rules()
+        .into_iter()
+        .map(|r| PathRule {
+            abs: r.abs.map(|a| a * 1e-3),
+            rel: r.rel.map(|x| x * 1e-3),
+            lag_s: Some(0.0),
+            lead_s: Some(0.0),
+            ..r
+        })
+        .collect();
+    for (name, overrides) in [
+        (
+            "herbst-saturation",
+            &[
+                "controller.k2=[20.00000000002,20.0,20.0]",
+                "initial.alpha_deg=7.500000000007",
+            ][..],
+        ),
+        ("aoa-ncea", &["controller.k1=[8.00000000001,8.0]"][..]),
+    ] {
+        let rec = record(name, overrides);
+        let (mut g, trace, toml, mcap) = load(&golden::default_dir(), name).unwrap();
+        g.tolerances.path.extend(tight.iter().cloned());
+        let out = check_against(&g, &trace, toml, mcap, &rec, WHAT_IF).unwrap();
+        assert!(out.passed(), "{}", report::summary(&out, None));
+    }
+}

@@ -118,11 +118,8 @@ fn metrics_table(metrics: &BTreeMap<String, Option<f64>>) -> toml::Table {
         let value = match v {
             None => toml::Value::String(NEVER.to_string()),
             // Counts stay integers so the file reads naturally.
-            Some(x)
-                if x.fract() == 0.0 && x.abs() < 9.0e15 && name.ends_with("episodes")
-                    || name == "samples" =>
-            {
-                toml::Value::Integer(v.unwrap_or_default() as i64)
+            Some(x) if name == "samples" || name.ends_with("sat_episodes") => {
+                toml::Value::Integer(*x as i64)
             }
             Some(x) => toml::Value::Float(*x),
         };

@@ -144,7 +144,8 @@ pub fn check_path(path: &MessagePath, desc: &MessageDescriptor) -> Result<(), Te
     Ok(())
 }
 
-fn number(v: &Value) -> Option<f64> {
+/// A numeric or boolean protobuf value as `f64` (booleans read as 0/1).
+pub(crate) fn number(v: &Value) -> Option<f64> {
     Some(match v {
         Value::F64(x) => *x,
         Value::F32(x) => f64::from(*x),

@@ -7,6 +7,7 @@
 //! This is what golden-trace comparison works on; columns of one topic share its time grid.
 
 use super::error::TelemetryError;
+use super::export::number;
 use super::read::McapFile;
 use prost_reflect::{DynamicMessage, Kind, ReflectMessage, Value};
 use std::collections::BTreeMap;
@@ -159,19 +160,6 @@ impl Trace {
             .collect();
         Self { columns }
     }
-}
-
-fn number(v: &Value) -> Option<f64> {
-    Some(match v {
-        Value::F64(x) => *x,
-        Value::F32(x) => f64::from(*x),
-        Value::I32(x) | Value::EnumNumber(x) => f64::from(*x),
-        Value::I64(x) => *x as f64,
-        Value::U32(x) => f64::from(*x),
-        Value::U64(x) => *x as f64,
-        Value::Bool(b) => f64::from(u8::from(*b)),
-        _ => return None,
-    })
 }
 
 /// Append the numeric leaves of `msg` in schema field order; with `names`, also their paths.
