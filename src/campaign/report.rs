@@ -15,7 +15,8 @@ use super::stats::Describe;
 use super::summary::Summary;
 use std::fmt::Write;
 
-/// Most points drawn per scatter plot (runs are thinned evenly by index beyond this).
+/// Most passing and most failed runs drawn per scatter plot (each thinned evenly by index beyond
+/// this).
 pub const MAX_SCATTER_POINTS: usize = 1500;
 
 fn esc(s: &str) -> String {
@@ -207,10 +208,10 @@ fn cdf(out: &mut String, name: &str, values: &[f64]) {
 }
 
 /// Scatter of a metric against a dispersed value; failed runs drawn in red.
-fn scatter(out: &mut String, xname: &str, yname: &str, pts: &[(f64, f64, bool, u64)]) {
+fn scatter(out: &mut String, xname: &str, yname: &str, pts: &[(f64, f64, bool)]) {
     let title = format!("{yname} vs {xname}");
     let name = format!("{yname}|{xname}");
-    let finite: Vec<&(f64, f64, bool, u64)> = pts
+    let finite: Vec<&(f64, f64, bool)> = pts
         .iter()
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
@@ -233,17 +234,25 @@ fn scatter(out: &mut String, xname: &str, yname: &str, pts: &[(f64, f64, bool, u
     let y = Axis::new(yl, yh, H - MB - 3.0, MT + 3.0);
     out.push_str(&open_svg("scatter", &name));
     frame(out, &title, xname, x, y, yname);
-    for p in finite {
-        let _ = write!(
-            out,
-            r#"<circle class="mark {}" cx="{:.2}" cy="{:.2}" r="2"><title>run {}</title></circle>"#,
-            if p.2 { "pt" } else { "bad" },
-            x.px(p.0),
-            y.px(p.1),
-            p.3
-        );
+    // One path of dots per class (a few bytes per run, so large campaigns stay light):
+    // passing runs in blue, failed runs in red on top (runs.csv and the worst-run table name
+    // them).
+    for (passed, class) in [(true, "pt"), (false, "bad")] {
+        let mut dots = String::new();
+        for p in finite.iter().filter(|p| p.2 == passed) {
+            let _ = write!(dots, "M{:.1} {:.1}h.01", x.px(p.0), y.px(p.1));
+        }
+        if !dots.is_empty() {
+            let _ = write!(out, r#"<path class="mark {class}" d="{dots}"/>"#);
+        }
     }
     out.push_str("</svg>");
+}
+
+/// At most `cap` of `items`, evenly thinned by position (first kept).
+fn thin<T: Copy>(items: &[T], cap: usize) -> Vec<T> {
+    let step = items.len().div_ceil(cap.max(1)).max(1);
+    items.iter().step_by(step).copied().collect()
 }
 
 const STYLE: &str = r#"
@@ -255,7 +264,7 @@ th{background:#f3f3f3}td.s{text-align:left}
 svg.plot{border:1px solid #e4e4e4;background:#fcfcfc}
 .t{font-size:12px;text-anchor:middle;font-weight:600}.l{font-size:10px;fill:#444}
 .ax{stroke:#888;stroke-width:1}.bar{fill:#4a78c2}.line{fill:none;stroke:#4a78c2;stroke-width:1.5}
-.ref{stroke:#c77;stroke-dasharray:3 3}.pt{fill:#4a78c2;fill-opacity:.55}.bad{fill:#d62728}
+.ref{stroke:#c77;stroke-dasharray:3 3}.pt{fill:none;stroke:#4a78c2;stroke-opacity:.6;stroke-width:4.5;stroke-linecap:round}.bad{fill:none;stroke:#d62728;stroke-width:5;stroke-linecap:round}
 .ok{color:#1a7f37}.fail{color:#c62828}code{font-size:12px}
 "#;
 
@@ -371,23 +380,29 @@ pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> 
     h.push_str("</div>");
 
     if !spec.dispersions.is_empty() {
-        let step = records.len().div_ceil(MAX_SCATTER_POINTS).max(1);
-        let shown: Vec<&RunRecord> = records.iter().step_by(step).collect();
+        let passing: Vec<&RunRecord> = records.iter().filter(|r| r.passed).collect();
+        let failing: Vec<&RunRecord> = records.iter().filter(|r| !r.passed).collect();
+        let mut shown = thin(&passing, MAX_SCATTER_POINTS);
+        let shown_failing = thin(&failing, MAX_SCATTER_POINTS);
         let _ = write!(
             h,
-            "<h2>Metrics against dispersions</h2><p>{} of {} runs shown; failed runs in red.</p>",
+            "<h2>Metrics against dispersions</h2><p>{} of {} passing runs and {} of {} failed runs \
+             shown (evenly thinned by index beyond {MAX_SCATTER_POINTS} each); failed runs in red.</p>",
             shown.len(),
-            records.len()
+            passing.len(),
+            shown_failing.len(),
+            failing.len()
         );
+        shown.extend(shown_failing);
         for m in &spec.report.metrics {
             let _ = write!(h, "<h3>{}</h3><div class=grid>", esc(&m.name()));
             for (k, d) in spec.dispersions.iter().enumerate() {
-                let pts: Vec<(f64, f64, bool, u64)> = shown
+                let pts: Vec<(f64, f64, bool)> = shown
                     .iter()
                     .filter_map(|r| {
                         let x = r.values.get(k).map(|(_, v)| *v)?;
                         let y = r.metric(m)?;
-                        Some((x, y, r.passed, r.index))
+                        Some((x, y, r.passed))
                     })
                     .collect();
                 scatter(&mut h, &d.target.path(), &m.name(), &pts);

@@ -2,7 +2,7 @@
 //! journal as they finish, resume of an interrupted campaign, extension N → M, shards.
 
 use super::output::{
-    self, peak_rss_mb, read_journal, write_atomic, Journal, Manifest, Shard, Timing, REPORT,
+    self, peak_rss_mb, read_journal, write_atomic, write_atomic_with, Journal, Manifest, Shard, Timing, REPORT,
     RUNS_CSV, SUMMARY,
 };
 use super::record::{csv_header, csv_row, run_one, RunRecord};
@@ -93,13 +93,13 @@ pub fn write_tables(
     records: &[RunRecord],
 ) -> Result<Summary, CampaignError> {
     let targets: Vec<_> = campaign_spec.dispersions.iter().map(|d| d.target).collect();
-    let mut csv = csv_header(&targets);
-    csv.push('\n');
-    for r in records {
-        csv.push_str(&csv_row(r));
-        csv.push('\n');
-    }
-    write_atomic(&dir.join(RUNS_CSV), csv.as_bytes())?;
+    write_atomic_with(&dir.join(RUNS_CSV), |w| {
+        writeln!(w, "{}", csv_header(&targets))?;
+        for r in records {
+            writeln!(w, "{}", csv_row(r))?;
+        }
+        Ok(())
+    })?;
     let summary = Summary::compute(campaign_spec, hash, spec_source, records);
     write_atomic(&dir.join(SUMMARY), summary.to_json().as_bytes())?;
     let html = super::report::render(campaign_spec, &summary, records);
