@@ -461,3 +461,68 @@ pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> 
     let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
     h
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dots(svg: &str, class: &str) -> usize {
+        let open = format!(r#"<path class="mark {class}" d=""#);
+        svg.split(&open).nth(1).map_or(0, |rest| {
+            rest.split('"').next().unwrap_or("").matches("h.01").count()
+        })
+    }
+
+    #[test]
+    fn thinning_keeps_the_first_item_and_respects_the_cap() {
+        let items: Vec<usize> = (0..10_001).collect();
+        for cap in [1, 7, 1500, 10_001, 20_000] {
+            let t = thin(&items, cap);
+            assert!(t.len() <= cap, "cap {cap}: {} kept", t.len());
+            assert_eq!(t[0], 0);
+            assert!(t.windows(2).all(|w| w[0] < w[1]));
+            if cap >= items.len() {
+                assert_eq!(t.len(), items.len());
+            } else {
+                assert!(t.len() * 2 > cap, "cap {cap}: only {} kept", t.len());
+            }
+        }
+        assert!(thin::<u8>(&[], 5).is_empty());
+    }
+
+    #[test]
+    fn scatter_draws_one_dot_per_finite_run_in_its_class() {
+        let mut pts: Vec<(f64, f64, bool)> = (0..50)
+            .map(|i| (i as f64, (i * i) as f64, i % 5 != 0))
+            .collect();
+        pts.push((f64::NAN, 1.0, true));
+        pts.push((1.0, f64::INFINITY, false));
+        let mut svg = String::new();
+        scatter(&mut svg, "x", "y", &pts);
+        assert_eq!(dots(&svg, "pt"), 40);
+        assert_eq!(dots(&svg, "bad"), 10);
+        assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
+        // Every dot lies inside the plot area.
+        let d = svg
+            .split(r#" d=""#)
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        for seg in d.split('M').filter(|s| !s.is_empty()) {
+            let xy: Vec<f64> = seg
+                .trim_end_matches("h.01")
+                .split(' ')
+                .map(|v| v.parse().unwrap())
+                .collect();
+            assert!(
+                (ML..=W - MR).contains(&xy[0]) && (MT..=H - MB).contains(&xy[1]),
+                "{seg}"
+            );
+        }
+        let mut none = String::new();
+        scatter(&mut none, "x", "y", &[(f64::NAN, 0.0, true)]);
+        assert!(none.contains("no finite values"));
+    }
+}

@@ -2,8 +2,8 @@
 //! journal as they finish, resume of an interrupted campaign, extension N → M, shards.
 
 use super::output::{
-    self, peak_rss_mb, read_journal, write_atomic, write_atomic_with, Journal, Manifest, Shard, Timing, REPORT,
-    RUNS_CSV, SUMMARY,
+    self, peak_rss_mb, read_journal, write_atomic, write_atomic_with, Journal, Manifest, Shard,
+    Timing, REPORT, RUNS_CSV, SUMMARY,
 };
 use super::record::{csv_header, csv_row, run_one, RunRecord};
 use super::retain::Retainer;
