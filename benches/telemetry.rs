@@ -1,7 +1,7 @@
 //! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
 //! every channel of every step logged to MCAP (zstd chunks): single-threaded compression as in
-//! campaigns (one simulation per core), into memory and into a file, and with one compression
-//! worker thread as `flightbench run --mcap` uses. Target: logged ≤ 3× the unlogged run;
+//! campaigns and `flightbench run --mcap` (one simulation per core), into memory and into a file,
+//! and, for comparison, with one compression worker thread. Target: logged ≤ 3× the unlogged run;
 //! file ≤ 8 MB (the size is printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -60,11 +60,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 /// the file is finished in every case and names how the run ended.
 fn run_logged(sc: &Scenario, path: &Path, force: bool) -> anyhow::Result<RunResult> {
     let provenance = Provenance::of_scenario(sc);
-    // A single run may compress on a second thread, overlapped with the simulation.
-    let options = McapOptions {
-        compression_threads: 1,
-        ..McapOptions::default()
-    };
+    // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
+    // hand-over than it overlaps (`benches/telemetry.rs`: 372 ms vs 255 ms for 30 s of Herbst).
+    let options = McapOptions::default();
     let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);
