@@ -46,12 +46,16 @@ pub fn write_atomic_with(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    {
-        let f = File::create(&tmp).map_err(|e| io_err(&tmp, e))?;
+    let written = (|| -> std::io::Result<()> {
+        let f = File::create(&tmp)?;
         let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
-        fill(&mut w).map_err(|e| io_err(&tmp, e))?;
-        let f = w.into_inner().map_err(|e| io_err(&tmp, e.into_error()))?;
-        f.sync_all().map_err(|e| io_err(&tmp, e))?;
+        fill(&mut w)?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()
+    })();
+    if let Err(e) = written {
+        // The previous file (if any) stays as it was; no half-written temporary is left.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(&tmp, e));
     }
     std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))?;
     if let Ok(d) = File::open(dir) {
@@ -401,4 +405,42 @@ pub fn peak_rss_mb() -> Option<f64> {
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_atomic_write_replaces_the_file_whole_or_not_at_all() {
+        let dir = std::env::temp_dir().join(format!("flightbench-atomic-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("table.csv");
+        write_atomic_with(&path, |w| {
+            for i in 0..100_000u64 {
+                writeln!(w, "{i},{}", i * i)?;
+            }
+            Ok(())
+        })
+        .unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.lines().count(), 100_000);
+        assert_eq!(text.lines().last(), Some("99999,9999800001"));
+
+        // A writer that fails half-way leaves the previous file and no temporary behind.
+        let err = write_atomic_with(&path, |w| {
+            writeln!(w, "partial")?;
+            Err(std::io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("disk full"), "{err}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("table.csv")]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
