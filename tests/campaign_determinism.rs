@@ -9,6 +9,7 @@ use common::*;
 use flightbench::campaign::merge::merge;
 use flightbench::campaign::output::{read_journal, Shard};
 use flightbench::campaign::record::run_one;
+use flightbench::campaign::retain::run_stem;
 use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
 use flightbench::campaign::JsonRetainer;
 use std::path::PathBuf;
@@ -74,18 +75,10 @@ fn thread_count_shards_and_extension_give_identical_results() {
         .collect();
     stems.dedup();
     assert_eq!(stems.len(), 3, "worst-k retention, k = 3: {stems:?}");
-    let worst3: Vec<String> = {
-        let mut v: Vec<u64> = o1
-            .summary
-            .worst
-            .iter()
-            .filter(|w| w.status != "invalid")
-            .take(3)
-            .map(|w| w.index)
-            .collect();
-        v.sort_unstable();
-        v.iter().map(|i| format!("run-{i:06}")).collect()
-    };
+    let worst3: Vec<String> = worst_flown(&o1.summary, 3)
+        .into_iter()
+        .map(run_stem)
+        .collect();
     assert_eq!(
         stems, worst3,
         "the retained runs are the worst that flew, by rmse_deg"

@@ -7,6 +7,7 @@ mod common;
 
 use common::*;
 use flightbench::campaign::output::read_journal;
+use flightbench::campaign::retain::run_stem;
 use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
 use flightbench::campaign::McapRetainer;
 use flightbench::telemetry::read::read_file;
@@ -24,18 +25,7 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
     assert!(o.complete);
     let records = read_journal(&dir, false).unwrap();
     // The 3 worst runs that flew (a run whose scenario cannot be built has no telemetry).
-    let worst: Vec<u64> = {
-        let mut v: Vec<u64> = o
-            .summary
-            .worst
-            .iter()
-            .filter(|w| w.status != "invalid")
-            .take(3)
-            .map(|w| w.index)
-            .collect();
-        v.sort_unstable();
-        v
-    };
+    let worst = worst_flown(&o.summary, 3);
     let mut mcaps: Vec<String> = std::fs::read_dir(dir.join("mcap"))
         .unwrap()
         .flatten()
@@ -43,18 +33,12 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
         .filter(|n| n.ends_with(".mcap"))
         .collect();
     mcaps.sort();
-    let built: Vec<u64> = worst
+    let want: Vec<String> = worst
         .iter()
-        .copied()
-        .filter(|i| {
-            let r = records.iter().find(|r| r.index == *i).unwrap();
-            r.metrics.is_some()
-        })
+        .map(|&i| format!("{}.mcap", run_stem(i)))
         .collect();
-    let want: Vec<String> = built.iter().map(|i| format!("run-{i:06}.mcap")).collect();
     assert_eq!(want.len(), 3);
     assert_eq!(mcaps, want, "one MCAP per retained run");
-    assert!(!want.is_empty());
     assert!(
         !std::fs::read_dir(dir.join("mcap"))
             .unwrap()
@@ -63,8 +47,8 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
         "no temporary files left"
     );
 
-    let index = built[0];
-    let retained = dir.join("mcap").join(format!("run-{index:06}.mcap"));
+    let index = worst[0];
+    let retained = dir.join("mcap").join(format!("{}.mcap", run_stem(index)));
     let file = read_file(&retained).unwrap();
     assert!(
         file.decode_all().unwrap() > 1000,
@@ -83,13 +67,16 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
 
     // campaign rerun DIR --index I --mcap PATH: the same telemetry, bit for bit.
     let again = dir.join("rerun.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_flightbench"))
-        .args(["campaign", "rerun", dir.to_str().unwrap(), "--index"])
-        .arg(index.to_string())
-        .arg("--mcap")
-        .arg(&again)
-        .output()
-        .unwrap();
+    let rerun = || {
+        Command::new(env!("CARGO_BIN_EXE_flightbench"))
+            .args(["campaign", "rerun", dir.to_str().unwrap(), "--index"])
+            .arg(index.to_string())
+            .arg("--mcap")
+            .arg(&again)
+            .output()
+            .unwrap()
+    };
+    let out = rerun();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(err.contains("bit for bit"), "{err}");
@@ -104,12 +91,6 @@ fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
         "rerun telemetry differs from the retained run's"
     );
     // An existing file is not replaced.
-    let out = Command::new(env!("CARGO_BIN_EXE_flightbench"))
-        .args(["campaign", "rerun", dir.to_str().unwrap(), "--index"])
-        .arg(index.to_string())
-        .arg("--mcap")
-        .arg(&again)
-        .output()
-        .unwrap();
+    let out = rerun();
     assert_eq!(out.status.code(), Some(2));
 }

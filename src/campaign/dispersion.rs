@@ -88,6 +88,11 @@ const CHANNELS: [(Channel, &str); 3] = [
 
 const AXES: [&str; 3] = ["ix_scale", "iy_scale", "iz_scale"];
 
+/// The name `key` has in a (key, name) table.
+fn name_in<K: PartialEq>(table: &[(K, &'static str)], key: &K) -> &'static str {
+    table.iter().find(|(k, _)| k == key).map_or("?", |(_, n)| n)
+}
+
 impl Target {
     /// Every target.
     pub fn all() -> Vec<Target> {
@@ -119,13 +124,7 @@ impl Target {
     pub fn path(&self) -> String {
         let act = |i: &usize| ACTUATOR_NAMES.get(*i).copied().unwrap_or("?");
         match self {
-            Target::Uncertainty(c) => {
-                let n = COEFFICIENTS
-                    .iter()
-                    .find(|(x, _)| x == c)
-                    .map_or("?", |(_, n)| n);
-                format!("uncertainty.{n}")
-            }
+            Target::Uncertainty(c) => format!("uncertainty.{}", name_in(&COEFFICIENTS, c)),
             Target::UnsteadyAScale(i) => format!("unsteady.a_scale[{i}]"),
             Target::UnsteadyBScale => "unsteady.b_scale".into(),
             Target::UnsteadyOnsetShiftRad => "unsteady.onset_shift_rad".into(),
@@ -137,13 +136,7 @@ impl Target {
             Target::ThrustScale => "thrust.scale".into(),
             Target::InitialAltitudeM => "initial.altitude_m".into(),
             Target::InitialAlphaDeg => "initial.alpha_deg".into(),
-            Target::CommandPeak(c) => {
-                let n = CHANNELS
-                    .iter()
-                    .find(|(x, _)| x == c)
-                    .map_or("?", |(_, n)| n);
-                format!("commands.{n}.peak")
-            }
+            Target::CommandPeak(c) => format!("commands.{}.peak", name_in(&CHANNELS, c)),
         }
     }
 

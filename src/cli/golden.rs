@@ -28,20 +28,25 @@ pub struct GoldenArgs {
     pub diff_dir: Option<PathBuf>,
 }
 
-fn names(args: &GoldenArgs) -> anyhow::Result<Vec<String>> {
+/// The scenarios named on the command line (default: every built-in); an unknown name is
+/// reported on stderr and gives `None` (exit 2).
+fn names(args: &GoldenArgs) -> Option<Vec<String>> {
     let builtins = Scenario::builtin_names();
     if args.scenarios.is_empty() {
-        return Ok(builtins.iter().map(|s| s.to_string()).collect());
+        return Some(builtins.iter().map(|s| s.to_string()).collect());
     }
-    for s in &args.scenarios {
-        if !builtins.contains(&s.as_str()) {
-            anyhow::bail!(
-                "unknown scenario `{s}`: golden files exist for the built-ins ({})",
-                builtins.join(", ")
-            );
-        }
+    if let Some(s) = args
+        .scenarios
+        .iter()
+        .find(|s| !builtins.contains(&s.as_str()))
+    {
+        eprintln!(
+            "error: unknown scenario `{s}`: golden files exist for the built-ins ({})",
+            builtins.join(", ")
+        );
+        return None;
     }
-    Ok(args.scenarios.clone())
+    Some(args.scenarios.clone())
 }
 
 pub fn run(cmd: &GoldenCommand) -> anyhow::Result<i32> {
@@ -52,12 +57,8 @@ pub fn run(cmd: &GoldenCommand) -> anyhow::Result<i32> {
 }
 
 fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
-    let names = match names(args) {
-        Ok(n) => n,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Ok(2);
-        }
+    let Some(names) = names(args) else {
+        return Ok(2);
     };
     let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
     let diff_root = args.diff_dir.clone().unwrap_or_else(golden::diff_root);
@@ -113,12 +114,8 @@ fn bless(args: &GoldenArgs) -> anyhow::Result<i32> {
         eprintln!("error: `golden bless` takes no --set: a golden is the built-in scenario itself");
         return Ok(2);
     }
-    let names = match names(args) {
-        Ok(n) => n,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return Ok(2);
-        }
+    let Some(names) = names(args) else {
+        return Ok(2);
     };
     let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
     for name in &names {

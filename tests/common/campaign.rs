@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use flightbench::campaign::runner::{run_campaign, NoProgress, Outcome, RunOptions};
+use flightbench::campaign::summary::Summary;
 use flightbench::campaign::{Campaign, JsonRetainer, DEFAULT_SPEC_TOML};
 use std::path::{Path, PathBuf};
 
@@ -49,4 +50,18 @@ pub fn write_spec(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
     p
+}
+
+/// The indices, ascending, of the `k` worst runs of `summary` that flew: a run whose scenario
+/// could not be built (status `invalid`) has no telemetry, so worst-k retention skips it.
+pub fn worst_flown(summary: &Summary, k: usize) -> Vec<u64> {
+    let mut v: Vec<u64> = summary
+        .worst
+        .iter()
+        .filter(|w| w.status != "invalid")
+        .take(k)
+        .map(|w| w.index)
+        .collect();
+    v.sort_unstable();
+    v
 }
