@@ -1,8 +1,8 @@
 //! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
 //! every channel of every step logged to MCAP (zstd chunks): single-threaded compression as in
 //! campaigns and `flightbench run --mcap` (one simulation per core), into memory and into a file,
-//! and, for comparison, with one compression worker thread. Target: logged ≤ 3× the unlogged run;
-//! file ≤ 8 MB (the size is printed once).
+//! and, for comparison, with one compression worker thread and with 4 MiB chunks. Target: logged
+//! ≤ 3× the unlogged run; file ≤ 8 MB (the size is printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flightbench::sim::runner::run_scenario;
@@ -47,6 +47,14 @@ fn telemetry_benches(c: &mut Criterion) {
     };
     group.bench_function("herbst_case1_30s_mcap_memory_compression_thread", |b| {
         b.iter(|| black_box(logged_to_memory(&sc, &prov, worker)))
+    });
+    // The chunk size before 512 KiB: chunks larger than zstd's level-1 window.
+    let large_chunks = McapOptions {
+        chunk_size: 4 << 20,
+        ..single
+    };
+    group.bench_function("herbst_case1_30s_mcap_memory_4mib_chunks", |b| {
+        b.iter(|| black_box(logged_to_memory(&sc, &prov, large_chunks)))
     });
     let dir = std::env::temp_dir().join(format!("flightbench-bench-{}", std::process::id()));
     let path = dir.join("herbst-case1.mcap");

@@ -68,6 +68,22 @@ fn show_airframe_prints_the_embedded_document() {
 }
 
 #[test]
+fn show_states_lists_every_closed_loop_state_once_as_a_message_path() {
+    let o = flightbench(&["show", "states"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = stdout(&o);
+    let paths: Vec<&str> = text.lines().collect();
+    assert_eq!(paths.len(), flightbench::sim::closed_loop::N_CLOSED);
+    let unique: std::collections::BTreeSet<&str> = paths.iter().copied().collect();
+    assert_eq!(unique.len(), paths.len(), "a state listed twice");
+    assert!(
+        paths.iter().all(|p| p.starts_with('/') && p.contains('.')),
+        "{text}"
+    );
+    assert_eq!(paths[0], "/plant/state.vt_m_s");
+}
+
+#[test]
 fn a_failing_trim_exits_1_with_a_message() {
     let o = flightbench(&["trim", "--alpha-deg", "-5"]);
     assert_eq!(o.status.code(), Some(1));

@@ -66,6 +66,9 @@ pub enum ShowWhat {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         overrides: Vec<String>,
     },
+    /// The 120 closed-loop states as MCAP message paths, one per line, in state-vector order
+    /// (MODEL.md §7): the signals a run's file holds bit for bit.
+    States,
 }
 
 /// Run the parsed command; `Ok(code)` is the process exit code.
@@ -81,6 +84,14 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Show {
             what: ShowWhat::Scenario { name, overrides },
         } => run::show_scenario(&name, &overrides),
+        Command::Show {
+            what: ShowWhat::States,
+        } => {
+            for p in flightbench::telemetry::topics::state_vector_paths() {
+                println!("{p}");
+            }
+            Ok(0)
+        }
         Command::Demo(args) => demo::run(&args),
         Command::List => run::list(),
         Command::Run(args) => run::run(&args),

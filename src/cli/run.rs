@@ -61,7 +61,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 fn run_logged(sc: &Scenario, path: &Path, force: bool) -> anyhow::Result<RunResult> {
     let provenance = Provenance::of_scenario(sc);
     // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
-    // hand-over than it overlaps (`benches/telemetry.rs`: 372 ms vs 255 ms for 30 s of Herbst).
+    // hand-over than it overlaps (`benches/telemetry.rs`: 341 ms vs 244 ms for 30 s of Herbst).
     let options = McapOptions::default();
     let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
     let stop = Arc::new(AtomicBool::new(false));

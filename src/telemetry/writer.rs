@@ -27,8 +27,8 @@ use std::path::Path;
 /// Writer options. Defaults: zstd level 1 (the full-precision doubles of a run gain only ~6 %
 /// from level 3 at 2.5× the compression time), single-threaded compression (campaigns run one
 /// simulation per core), chunks of 512 KiB: a chunk that fits zstd's level-1 window (512 KiB)
-/// is compressed without the window wrapping, which costs 10 % fewer instructions for the whole
-/// logged 30 s Herbst run than 4 MiB chunks (1.38e9 vs 1.54e9) for a file 0.2 % larger.
+/// is compressed without the window wrapping (`benches/telemetry.rs`: 2 % faster than 4 MiB
+/// chunks for the logged 30 s Herbst run, for a file 0.2 % larger).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct McapOptions {
     pub compress: bool,
