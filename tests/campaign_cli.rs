@@ -112,6 +112,23 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     let o = flightbench(&["campaign", "run", "/nonexistent/spec.toml", "-q"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("/nonexistent/spec.toml"));
+    // `--out` naming an existing file.
+    let dir = fresh_dir("bad/out-is-a-file");
+    let spec = write_spec(&dir, "spec.toml", &base);
+    let file = write_spec(&dir, "taken", "");
+    let (spec, file) = (spec.to_str().unwrap(), file.to_str().unwrap());
+    let o = flightbench(&["campaign", "run", spec, "--out", file, "-q"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("taken: --out must be a directory"));
+    // `rerun --index` outside the campaign's runs: an error, not a run that was never part of it.
+    let o = flightbench(&["campaign", "rerun", spec, "--index", "5"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--index 5 is outside the campaign's 5 runs (indices 0..=4)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(o.stdout.is_empty(), "nothing may run");
 }
 
 #[test]

@@ -142,10 +142,7 @@ pub fn merge(
     }
     records.sort_by_key(|r| r.index);
 
-    std::fs::create_dir_all(out).map_err(|e| CampaignError::Io {
-        path: out.display().to_string(),
-        message: e.to_string(),
-    })?;
+    super::output::create_out_dir(out)?;
     if out.join(super::output::MANIFEST).exists() {
         return Err(CampaignError::OutputExists {
             dir: out.display().to_string(),

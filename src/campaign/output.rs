@@ -29,6 +29,20 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
     }
 }
 
+/// Create the output directory `out` (and its parents). A path that exists as something other
+/// than a directory is bad input, not an I/O failure.
+pub fn create_out_dir(out: &Path) -> Result<(), CampaignError> {
+    if out.exists() && !out.is_dir() {
+        return Err(CampaignError::Usage {
+            message: format!(
+                "{}: --out must be a directory, and a file of that name exists",
+                out.display()
+            ),
+        });
+    }
+    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))
+}
+
 /// Write `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
     write_atomic_with(path, |w| w.write_all(bytes))

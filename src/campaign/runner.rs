@@ -116,7 +116,7 @@ pub fn run_campaign(
     retainer: &dyn Retainer,
 ) -> Result<Outcome, CampaignError> {
     let shard = opts.shard.unwrap_or(Shard::ALL);
-    std::fs::create_dir_all(out).map_err(|e| io_err(out, e))?;
+    output::create_out_dir(out)?;
     let mut manifest = new_manifest(campaign, shard);
     match Manifest::read(out) {
         Ok(old) => {

@@ -338,7 +338,10 @@ fn check_runs(v: &Validator<'_>, runs: u64, retention: &Retention) -> Result<(),
             return Err(v.error(
                 "retention.k",
                 k,
-                &format!("must be <= runs = {runs} (cannot retain more runs than exist)"),
+                &format!(
+                    "must be <= runs = {runs} (cannot retain more runs than exist; lower \
+                     `retention.k` in a spec file or run at least {k} runs)"
+                ),
             ));
         }
     }

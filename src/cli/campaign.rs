@@ -170,6 +170,18 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
 
 fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     let campaign = Campaign::open(&a.spec)?;
+    if a.index >= campaign.spec.runs {
+        return Err(CampaignError::Usage {
+            message: format!(
+                "{}: --index {} is outside the campaign's {} runs (indices 0..={})",
+                a.spec,
+                a.index,
+                campaign.spec.runs,
+                campaign.spec.runs - 1
+            ),
+        }
+        .into());
+    }
     let record = match &a.mcap {
         Some(path) => {
             let rec = rerun_to_mcap(&campaign, a.index, path)?;
