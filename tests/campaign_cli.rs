@@ -120,11 +120,44 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     let o = flightbench(&["campaign", "run", spec, "--out", file, "-q"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("taken: --out must be a directory"));
-    // `rerun --index` outside the campaign's runs: an error, not a run that was never part of it.
-    let o = flightbench(&["campaign", "rerun", spec, "--index", "5"]);
+}
+
+#[test]
+fn rerun_and_resume_follow_the_directory_run_count() {
+    let dir = fresh_dir("runs-count");
+    let spec = write_spec(&dir, "spec.toml", &short_spec_toml(5, ""));
+    let spec = spec.to_str().unwrap();
+    let out = dir.join("out");
+    let out_s = out.to_str().unwrap();
+    // Raised above the spec's 5 runs on the command line.
+    let o = flightbench(&["campaign", "run", spec, "--runs", "7", "--out", out_s, "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // A resume without `--runs` keeps the directory's 7 runs (nothing left to fly).
+    let o = flightbench(&["campaign", "run", spec, "--out", out_s, "--resume", "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(journal_lines(&out), 7);
+    // The summary's rerun commands name the spec; they work for indices above its run count.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let above = summary["worst"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|w| w["index"].as_u64().unwrap() >= 5);
+    let index = above
+        .map_or(6, |w| w["index"].as_u64().unwrap())
+        .to_string();
+    let o = flightbench(&["campaign", "rerun", spec, "--index", &index]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // Against the directory, the same index reproduces its recorded run.
+    let o = flightbench(&["campaign", "rerun", out_s, "--index", &index]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("bit for bit"), "{}", stderr(&o));
+    // An index outside the directory's runs is an error, not a run that was never part of it.
+    let o = flightbench(&["campaign", "rerun", out_s, "--index", "7"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("--index 5 is outside the campaign's 5 runs (indices 0..=4)"),
+        stderr(&o).contains("--index 7 is outside the campaign's 7 runs (indices 0..=6)"),
         "{}",
         stderr(&o)
     );
@@ -361,4 +394,28 @@ fn shards_come_from_cluster_environments() {
         "an explicit --shard wins"
     );
     assert_eq!(Shard::resolve(None, None, env(&[])).unwrap(), Shard::ALL);
+    // `--shard I/N` names the count: a second count is a contradiction, not ignored.
+    let e = Shard::resolve(Some("1/4"), Some(8), env(&[])).unwrap_err();
+    assert!(e.to_string().contains("drop --shard-count"), "{e}");
+    // A Slurm array with a step (`--array=2-14:3`: tasks 2, 5, 8, 11, 14).
+    let stepped = |id: &'static str| {
+        let pairs: &'static [(&'static str, &'static str)] = match id {
+            "11" => &[
+                ("SLURM_ARRAY_TASK_ID", "11"),
+                ("SLURM_ARRAY_TASK_MIN", "2"),
+                ("SLURM_ARRAY_TASK_STEP", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "5"),
+            ],
+            _ => &[
+                ("SLURM_ARRAY_TASK_ID", "12"),
+                ("SLURM_ARRAY_TASK_MIN", "2"),
+                ("SLURM_ARRAY_TASK_STEP", "3"),
+                ("SLURM_ARRAY_TASK_COUNT", "5"),
+            ],
+        };
+        Shard::resolve(None, None, env(pairs))
+    };
+    assert_eq!(stepped("11").unwrap(), Shard::new(3, 5).unwrap());
+    let e = stepped("12").unwrap_err();
+    assert!(e.to_string().contains("SLURM_ARRAY_TASK_ID=12"), "{e}");
 }

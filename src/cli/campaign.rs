@@ -1,8 +1,7 @@
 //! `flightbench campaign …`: run, show-default, rerun, merge, compare. Parsing and printing
 //! only; every step is a call into [`flightbench::campaign`].
 
-use anyhow::Context;
-use flightbench::campaign::output::{read_journal, Shard};
+use flightbench::campaign::output::{read_journal, Manifest, Shard};
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
 use flightbench::campaign::runner::{run_campaign, Progress, RunOptions};
@@ -125,7 +124,14 @@ fn retainer() -> &'static dyn Retainer {
 
 fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     let mut campaign = Campaign::load(a.spec.as_deref())?;
-    if let Some(n) = a.runs {
+    // A resume continues the directory's campaign: without `--runs` it never shrinks the run
+    // count the directory was started (or last extended) with to the spec file's.
+    let resumed_runs = a
+        .resume
+        .then(|| Manifest::read(&a.out).ok())
+        .flatten()
+        .map(|m| m.spec.runs.max(campaign.spec.runs));
+    if let Some(n) = a.runs.or(resumed_runs) {
         campaign = campaign.with_runs(n)?;
     }
     if a.threads == Some(0) {
@@ -170,7 +176,10 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
 
 fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     let campaign = Campaign::open(&a.spec)?;
-    if a.index >= campaign.spec.runs {
+    // A run's draws do not depend on the run count, so a spec reruns any index (the rerun
+    // commands of a campaign extended with `--runs` name the spec); a directory holds N runs.
+    let dir = Path::new(&a.spec);
+    if dir.is_dir() && a.index >= campaign.spec.runs {
         return Err(CampaignError::Usage {
             message: format!(
                 "{}: --index {} is outside the campaign's {} runs (indices 0..={})",
@@ -192,7 +201,6 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     };
     println!("{}", serde_json::to_string_pretty(&record)?);
     // Against a campaign directory: the run must reproduce its recorded metrics bit for bit.
-    let dir = Path::new(&a.spec);
     if dir.is_dir() {
         let recorded = read_journal(dir, false)?;
         if let Some(prev) = recorded.iter().find(|r| r.index == a.index) {
@@ -212,11 +220,17 @@ fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
     let v = compare::compare(&a.current, &a.baseline)?;
     let md = v.to_markdown();
     let json = v.to_json();
+    // Exit 1 means a regression: an output that cannot be written is a usage error (2).
+    let write = |p: &Path, text: &str| {
+        std::fs::write(p, text).map_err(|e| CampaignError::Usage {
+            message: format!("{}: cannot write: {e}", p.display()),
+        })
+    };
     if let Some(p) = &a.markdown_out {
-        std::fs::write(p, &md).with_context(|| format!("{}", p.display()))?;
+        write(p, &md)?;
     }
     if let Some(p) = &a.json_out {
-        std::fs::write(p, &json).with_context(|| format!("{}", p.display()))?;
+        write(p, &json)?;
     }
     if a.json {
         print!("{json}");
