@@ -7,8 +7,10 @@ mod common;
 
 use common::*;
 use flightbench::campaign::compare::compare;
+use flightbench::campaign::output::Shard;
+use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
 use flightbench::campaign::stats::{demonstrated_pass_rate, runs_needed};
-use flightbench::campaign::Campaign;
+use flightbench::campaign::{Campaign, JsonRetainer};
 use std::process::Command;
 
 fn flightbench(args: &[&str]) -> std::process::Output {
@@ -75,6 +77,64 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
     // Bad directories are usage errors.
     let o = flightbench(&["campaign", "compare", "/nonexistent", "--baseline", b]);
     assert_eq!(o.status.code(), Some(2));
+    // An output that cannot be written is a usage error too, never exit 1 (a regression).
+    let o = flightbench(&[
+        "campaign",
+        "compare",
+        b,
+        "--baseline",
+        b,
+        "--markdown-out",
+        "/nonexistent/verdict.md",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("/nonexistent/verdict.md: cannot write"),
+        "{err}"
+    );
+}
+
+#[test]
+fn compare_refuses_a_single_shard_or_an_unfinished_campaign() {
+    let campaign = short_campaign(12);
+    let whole = fresh_dir("verdict/whole");
+    run_into(&campaign, &whole, 2);
+    let shard = fresh_dir("verdict/shard");
+    let opts = RunOptions {
+        threads: Some(2),
+        shard: Some(Shard { index: 1, count: 3 }),
+        ..Default::default()
+    };
+    run_campaign(&campaign, &shard, &opts, &mut NoProgress, &JsonRetainer).unwrap();
+    let unfinished = fresh_dir("verdict/unfinished");
+    let opts = RunOptions {
+        threads: Some(1),
+        stop_after: Some(5),
+        ..Default::default()
+    };
+    let o = run_campaign(
+        &campaign,
+        &unfinished,
+        &opts,
+        &mut NoProgress,
+        &JsonRetainer,
+    )
+    .unwrap();
+    assert!(!o.complete);
+    let w = whole.to_str().unwrap();
+    for (dir, needle) in [
+        (&shard, "holds shard 1/3 only; merge the shards"),
+        (&unfinished, "the campaign is not complete"),
+    ] {
+        let d = dir.to_str().unwrap();
+        for args in [[d, "--baseline", w], [w, "--baseline", d]] {
+            let o = flightbench(&[&["campaign", "compare"][..], &args[..]].concat());
+            let err = String::from_utf8_lossy(&o.stderr).into_owned();
+            assert_eq!(o.status.code(), Some(2), "{err}");
+            assert!(err.contains(&format!("{d}: {needle}")), "{err}");
+        }
+    }
 }
 
 /// `P(X >= k)` for `X ~ Binomial(n, p)`, term by term (independent of the library's code).

@@ -16,7 +16,7 @@
 //! order-statistics (Clopper–Pearson) lower bound at the configured confidence.
 
 use super::metric::{Better, Metric};
-use super::output::{read_journal, Manifest};
+use super::output::{read_journal, Manifest, Shard};
 use super::record::{RunRecord, RunStatus};
 use super::stats::{kolmogorov_smirnov, mann_whitney, quantile_sorted, TwoSample};
 use super::summary::Demonstrated;
@@ -78,13 +78,36 @@ pub struct Verdict {
     pub demonstrated: Demonstrated,
 }
 
+/// A finished, whole campaign: a verdict on part of one (an interrupted run or a single shard)
+/// would compare a different set of runs with the baseline's.
 fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
     let m = Manifest::open(dir)?;
+    let usage = |what: String| CampaignError::Usage {
+        message: format!("{}: {what}", dir.display()),
+    };
+    if m.shard != Shard::ALL {
+        return Err(usage(format!(
+            "holds shard {} only; merge the shards (`flightbench campaign merge`) and compare \
+             the merged directory",
+            m.shard
+        )));
+    }
+    if m.state != "complete" {
+        return Err(usage(format!(
+            "the campaign is not complete (state `{}`); finish it with `campaign run … --resume`",
+            m.state
+        )));
+    }
     let r = read_journal(dir, false)?;
     if r.is_empty() {
-        return Err(CampaignError::Usage {
-            message: format!("{}: the campaign holds no runs", dir.display()),
-        });
+        return Err(usage("the campaign holds no runs".into()));
+    }
+    if r.len() as u64 != m.spec.runs {
+        return Err(usage(format!(
+            "holds {} of its {} runs; finish it with `campaign run … --resume`",
+            r.len(),
+            m.spec.runs
+        )));
     }
     Ok((m, r))
 }
@@ -299,7 +322,7 @@ impl Verdict {
             if self.same_spec {
                 ""
             } else {
-                " (different spec hashes: the dispersions or base scenario changed)"
+                " (different spec hashes: the campaign spec — dispersions, criteria, thresholds — or the base scenario changed)"
             }
         );
         for r in &self.reasons {

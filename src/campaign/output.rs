@@ -78,6 +78,23 @@ pub fn write_atomic_with(
     Ok(())
 }
 
+/// Remove the temporaries of [`write_atomic`] that a killed process left in `dir`
+/// (`.NAME.tmp-PID` for the campaign's own files; nothing else is touched).
+pub fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| io_err(dir, e))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let ours = [MANIFEST, RUNS_CSV, SUMMARY, REPORT].iter().any(|f| {
+            name.strip_prefix(&format!(".{f}.tmp-"))
+                .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+        });
+        if ours {
+            std::fs::remove_file(entry.path()).map_err(|e| io_err(&entry.path(), e))?;
+        }
+    }
+    Ok(())
+}
+
 /// A shard: the runs with `index % count == index_of_shard`. Strided, so extending a campaign
 /// from N to M runs keeps every existing run in its shard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,8 +135,9 @@ impl Shard {
         Ok(Self { index, count })
     }
 
-    /// Resolve the shard: an explicit `--shard I/N`; else a Slurm array
-    /// (`SLURM_ARRAY_TASK_ID` − `SLURM_ARRAY_TASK_MIN`, `SLURM_ARRAY_TASK_COUNT`); else a
+    /// Resolve the shard: an explicit `--shard I/N` (not combined with `--shard-count`); else a
+    /// Slurm array ((`SLURM_ARRAY_TASK_ID` − `SLURM_ARRAY_TASK_MIN`) / `SLURM_ARRAY_TASK_STEP`,
+    /// `SLURM_ARRAY_TASK_COUNT`); else a
     /// Kubernetes Indexed Job (`JOB_COMPLETION_INDEX`, with the count from `--shard-count`);
     /// else the whole campaign. `env` looks a variable up (the process environment in the CLI).
     pub fn resolve(
@@ -128,6 +146,12 @@ impl Shard {
         env: impl Fn(&str) -> Option<String>,
     ) -> Result<Self, CampaignError> {
         if let Some(s) = explicit {
+            if let Some(c) = count {
+                return Err(CampaignError::Shard {
+                    value: format!("{s} with --shard-count {c}"),
+                    reason: "--shard I/N already names the count; drop --shard-count".into(),
+                });
+            }
             return Self::parse(s);
         }
         let num = |name: &str| -> Result<Option<u64>, CampaignError> {
@@ -155,10 +179,22 @@ impl Shard {
                     })
                 }
             };
-            let index = id.checked_sub(min).ok_or_else(|| CampaignError::Shard {
+            // An array with a step (`--array=0-14:2`) numbers its tasks min, min + step, …
+            let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1);
+            let offset = id.checked_sub(min).ok_or_else(|| CampaignError::Shard {
                 value: format!("SLURM_ARRAY_TASK_ID={id}"),
                 reason: format!("below SLURM_ARRAY_TASK_MIN={min}"),
             })?;
+            if step == 0 || offset % step != 0 {
+                return Err(CampaignError::Shard {
+                    value: format!("SLURM_ARRAY_TASK_ID={id}"),
+                    reason: format!(
+                        "not on the array's grid SLURM_ARRAY_TASK_MIN={min} + k * \
+                         SLURM_ARRAY_TASK_STEP={step}"
+                    ),
+                });
+            }
+            let index = offset / step;
             return Self::new(index, n).map_err(|reason| CampaignError::Shard {
                 value: format!("SLURM_ARRAY_TASK_ID={id}"),
                 reason,
@@ -424,6 +460,35 @@ pub fn peak_rss_mb() -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn stale_temporaries_of_a_killed_process_are_removed_and_nothing_else() {
+        let dir = std::env::temp_dir().join(format!("flightbench-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let stale = [
+            ".summary.json.tmp-4242",
+            ".runs.csv.tmp-7",
+            ".manifest.json.tmp-1",
+        ];
+        let kept = [
+            ".summary.json.tmp-x",
+            ".notes.tmp-42",
+            "summary.json",
+            "runs.jsonl",
+        ];
+        for f in stale.iter().chain(&kept) {
+            std::fs::write(dir.join(f), "x").unwrap();
+        }
+        remove_stale_temporaries(&dir).unwrap();
+        for f in stale {
+            assert!(!dir.join(f).exists(), "{f} removed");
+        }
+        for f in kept {
+            assert!(dir.join(f).exists(), "{f} kept");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn an_atomic_write_replaces_the_file_whole_or_not_at_all() {

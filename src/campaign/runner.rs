@@ -136,6 +136,7 @@ pub fn run_campaign(
         }
         Err(e) => return Err(e),
     }
+    output::remove_stale_temporaries(out)?;
     manifest.write(out)?;
 
     let runs = campaign.spec.runs;
