@@ -6,8 +6,10 @@
 #
 #   flightbench campaign merge /results/nightly/shard-* --out /results/nightly/merged
 #
-# Build the image from the repository (any image with the `flightbench` binary on PATH works):
-#   cargo build --release && docker build -t registry.example.org/flightbench:latest .
+# Build the image from the repository root with deploy/Dockerfile (any image with the
+# `flightbench` binary on PATH works):
+#   docker build -f deploy/Dockerfile --build-arg REVISION="$(git rev-parse HEAD)" \
+#       -t registry.example.org/flightbench:latest .
 apiVersion: batch/v1
 kind: Job
 metadata:
