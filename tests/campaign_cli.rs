@@ -90,6 +90,16 @@ fn bad_input_is_a_clear_error_with_exit_2() {
         &["herbst-case9"],
     );
     expect_usage_error(
+        "bad-set-entry",
+        &base.replacen(
+            "set = [\"duration_s=8.0\"]",
+            "set = [\"duration_s=8.0\", \"controller.k9=3\"]",
+            1,
+        ),
+        &[],
+        &["spec.toml: field `scenario`", "`set`", "controller.k9"],
+    );
+    expect_usage_error(
         "retention-k-above-n",
         &base,
         &["--runs", "2"],

@@ -296,7 +296,13 @@ impl Campaign {
                 _ => spec.scenario.clone(),
             }
         };
-        let base = Scenario::load(&scenario_ref, &spec.set)?;
+        // The scenario's own error (its file, field and value) inside the spec's fields.
+        let base = Scenario::load(&scenario_ref, &spec.set).map_err(|e| CampaignError::Usage {
+            message: format!(
+                "{file}: field `scenario` = {:?} with `set` = {:?}: {e}",
+                spec.scenario, spec.set
+            ),
+        })?;
         let sampler = validate(file, &spec, &base)?;
         let hash = spec_hash(&spec, &base);
         Ok(Self {
