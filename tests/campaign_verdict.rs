@@ -31,7 +31,7 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
     assert_eq!(o.status.code(), Some(0), "{md}");
     assert!(md.contains("no regression"), "{md}");
     let v = compare(&base, &base).unwrap();
-    assert!(!v.regression && v.same_spec && v.reasons.is_empty());
+    assert!(!v.regression && v.same_spec && v.reasons.is_empty() && v.notes.is_empty());
     for m in &v.metrics {
         assert_eq!(m.p50_shift, Some(0.0), "{}", m.metric);
         assert_eq!(m.mann_whitney.unwrap().p_value, 1.0, "{}", m.metric);
@@ -122,6 +122,21 @@ fn compare_refuses_a_single_shard_or_an_unfinished_campaign() {
     )
     .unwrap();
     assert!(!o.complete);
+    // Another seed draws other cases: the verdict says its tail checks include sampling noise.
+    let text = short_spec_toml(12, "").replacen("seed = 20210601", "seed = 7", 1);
+    let reseeded = fresh_dir("verdict/reseeded");
+    run_into(
+        &Campaign::from_toml_str("reseeded.toml", &text, None).unwrap(),
+        &reseeded,
+        2,
+    );
+    let v = compare(&reseeded, &whole).unwrap();
+    assert!(!v.same_spec);
+    assert_eq!(v.notes.len(), 1, "{:?}", v.notes);
+    assert!(v.notes[0].contains("seed 7 vs 20210601"), "{:?}", v.notes);
+    assert!(v
+        .to_markdown()
+        .contains("> Note: the campaigns drew different cases"));
     let w = whole.to_str().unwrap();
     for (dir, needle) in [
         (&shard, "holds shard 1/3 only; merge the shards"),

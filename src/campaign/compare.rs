@@ -73,6 +73,8 @@ pub struct Verdict {
     pub regression: bool,
     /// Every reason for a regression, naming the metric.
     pub reasons: Vec<String>,
+    /// Caveats on reading the verdict (e.g. the two campaigns drew different cases).
+    pub notes: Vec<String>,
     pub failure_rate: FailureRate,
     pub metrics: Vec<MetricVerdict>,
     pub demonstrated: Demonstrated,
@@ -262,6 +264,18 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
     let mut crit: Vec<String> = cm.spec.pass.iter().map(|c| c.to_string()).collect();
     crit.push("no divergence".into());
     let passed = cr.iter().filter(|r| r.passed).count() as u64;
+    // With the same seed and runs, run i flies the same draws in both campaigns, so every
+    // shift is the change's effect on the same cases; otherwise p95, max and the failure rate
+    // (which no test gates) also carry sampling noise.
+    let mut notes = Vec::new();
+    if cm.spec.seed != bm.spec.seed || cm.spec.runs != bm.spec.runs {
+        notes.push(format!(
+            "the campaigns drew different cases (seed {} vs {}, {} vs {} runs): the p95, max and \
+             failure-rate checks include sampling noise; compare campaigns of one seed and run \
+             count for a change-only verdict",
+            cm.spec.seed, bm.spec.seed, cm.spec.runs, bm.spec.runs
+        ));
+    }
     Ok(Verdict {
         current: current.display().to_string(),
         baseline: baseline.display().to_string(),
@@ -270,6 +284,7 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
         baseline_hash: bm.spec_hash,
         regression: !reasons.is_empty(),
         reasons,
+        notes,
         failure_rate: fr,
         metrics,
         demonstrated: Demonstrated::new(
@@ -330,6 +345,9 @@ impl Verdict {
         }
         if !self.reasons.is_empty() {
             m.push('\n');
+        }
+        for n in &self.notes {
+            let _ = writeln!(m, "> Note: {n}\n");
         }
         let _ = writeln!(
             m,
