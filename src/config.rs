@@ -34,16 +34,14 @@ pub enum ConfigError {
 }
 
 /// Parse a TOML document into `T`, turning errors into [`ConfigError::Parse`] with the offending
-/// line's key and value extracted from the error span.
+/// key's full path (`dispersions[2].dist.kind`) and value extracted from the error span.
 pub fn parse_toml<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, ConfigError> {
     toml::from_str::<T>(text).map_err(|e| {
         let message = e.message().trim().to_string();
         let (line, field, value) = match e.span() {
-            Some(span) => locate(text, span.start),
+            Some(span) => locate(text, span, &message),
             None => (0, String::from("?"), String::from("?")),
         };
-        // serde reports unknown fields by name; prefer that name over the span's key.
-        let field = unknown_field_name(&message).unwrap_or(field);
         ConfigError::Parse {
             file: file.to_string(),
             line,
@@ -65,27 +63,255 @@ pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String), Config
     Ok((value, text))
 }
 
+/// The field name in a serde "unknown field `name`, expected …" message.
 pub fn unknown_field_name(message: &str) -> Option<String> {
     let rest = message.strip_prefix("unknown field `")?;
     let end = rest.find('`')?;
     Some(rest[..end].to_string())
 }
 
-/// Line number (1-based), the key (`a.b` for the enclosing table + key) and the raw value text of
-/// the line holding byte offset `pos`.
-fn locate(text: &str, pos: usize) -> (usize, String, String) {
-    let pos = pos.min(text.len());
+/// The variant name in a serde "unknown variant `name`, expected …" message.
+fn unknown_variant_name(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("unknown variant `")?;
+    let end = rest.find('`')?;
+    Some(&rest[..end])
+}
+
+/// A scalar value as written in a document, or as quoted by a serde "invalid type/value" message.
+#[derive(Debug, Clone, PartialEq)]
+enum Scalar {
+    Str(String),
+    Int(i64),
+    Float(f64),
+    Bool(bool),
+    /// Any other value (datetime, array, table).
+    Other,
+}
+
+/// The offending scalar quoted by a serde message such as `invalid type: string "big", expected
+/// f64` or `invalid value: integer `-1`, expected usize`.
+fn unexpected_scalar(message: &str) -> Option<Scalar> {
+    let rest = message
+        .strip_prefix("invalid type: ")
+        .or_else(|| message.strip_prefix("invalid value: "))?;
+    let unexpected = rest.split(", expected").next()?;
+    if let Some(s) = unexpected.strip_prefix("string ") {
+        let s = s.strip_prefix('"')?.strip_suffix('"')?;
+        // serde quotes the string with escapes; only plain strings compare reliably.
+        return (!s.contains('\\')).then(|| Scalar::Str(s.to_string()));
+    }
+    let ticked = |prefix: &str| {
+        unexpected
+            .strip_prefix(prefix)
+            .and_then(|t| t.strip_prefix('`'))
+            .and_then(|t| t.strip_suffix('`'))
+    };
+    if let Some(n) = ticked("integer ") {
+        return n.parse().ok().map(Scalar::Int);
+    }
+    if let Some(x) = ticked("floating point ") {
+        return x.parse().ok().map(Scalar::Float);
+    }
+    if let Some(b) = ticked("boolean ") {
+        return b.parse().ok().map(Scalar::Bool);
+    }
+    None
+}
+
+/// One key or element of a parsed document, for mapping an error offset back to a field path.
+#[derive(Debug)]
+struct Node {
+    /// Full path: `a.b`, array elements as `a[2]`, nested arrays as `m[0][1]`.
+    path: String,
+    /// The key as written (`None` for an array element).
+    key: Option<String>,
+    /// The span of the key (`None` for an array element).
+    key_span: Option<std::ops::Range<usize>>,
+    /// The span of the value; for a table opened by a `[header]` or `[[header]]`, the header.
+    span: std::ops::Range<usize>,
+    /// Is the value a table opened by a `[header]` / `[[header]]` line?
+    header: bool,
+    /// Is the value a table or an array?
+    container: bool,
+    scalar: Scalar,
+    parent: Option<usize>,
+}
+
+/// Flatten a parsed document into [`Node`]s (parents before children).
+fn collect_nodes(text: &str) -> Vec<Node> {
+    use toml::de::{DeTable, DeValue};
+    fn visit(
+        text: &str,
+        value: &toml::Spanned<DeValue<'_>>,
+        idx: Option<usize>,
+        path: &str,
+        out: &mut Vec<Node>,
+    ) {
+        let child = |path: String,
+                     key: Option<(&str, std::ops::Range<usize>)>,
+                     v: &toml::Spanned<DeValue<'_>>,
+                     out: &mut Vec<Node>| {
+            let span = v.span();
+            let scalar = match v.get_ref() {
+                DeValue::String(s) => Scalar::Str(s.to_string()),
+                DeValue::Integer(n) => n
+                    .as_str()
+                    .replace('_', "")
+                    .parse()
+                    .map_or(Scalar::Other, Scalar::Int),
+                DeValue::Float(x) => x
+                    .as_str()
+                    .replace('_', "")
+                    .parse()
+                    .map_or(Scalar::Other, Scalar::Float),
+                DeValue::Boolean(b) => Scalar::Bool(*b),
+                _ => Scalar::Other,
+            };
+            let container = matches!(v.get_ref(), DeValue::Table(_) | DeValue::Array(_));
+            let header = matches!(v.get_ref(), DeValue::Table(_))
+                && text.get(span.clone()).is_some_and(|s| s.starts_with('['));
+            out.push(Node {
+                path: path.clone(),
+                key: key.as_ref().map(|(k, _)| k.to_string()),
+                key_span: key.map(|(_, s)| s),
+                span,
+                header,
+                container,
+                scalar,
+                parent: idx,
+            });
+            let me = out.len() - 1;
+            visit(text, v, Some(me), &path, out);
+        };
+        match value.get_ref() {
+            DeValue::Table(t) => {
+                for (k, v) in t.iter() {
+                    let name: &str = k.get_ref();
+                    let p = if path.is_empty() {
+                        name.to_string()
+                    } else {
+                        format!("{path}.{name}")
+                    };
+                    child(p, Some((name, k.span())), v, out);
+                }
+            }
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    child(format!("{path}[{i}]"), None, v, out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let (root, _errors) = DeTable::parse_recoverable(text);
+    let root = toml::Spanned::new(root.span(), DeValue::Table(root.into_inner()));
+    let mut out = Vec::new();
+    visit(text, &root, None, "", &mut out);
+    out
+}
+
+/// Is node `i` inside node `ancestor` (or the same node)?
+fn within(nodes: &[Node], mut i: usize, ancestor: usize) -> bool {
+    loop {
+        if i == ancestor {
+            return true;
+        }
+        match nodes[i].parent {
+            Some(p) => i = p,
+            None => return false,
+        }
+    }
+}
+
+/// Line number (1-based), the full field path and the raw value text of the TOML error at `span`
+/// with serde message `message`.
+///
+/// The path runs through every enclosing table, arrays of tables with their index
+/// (`dispersions[2].dist.kind`, `correlations[0].matrix[0][1]`). An error reported on a whole
+/// table (an internally tagged `dist = { kind = … }`, whose span is the table) is narrowed to the
+/// key the message names: the unknown field, the unknown variant, or the value of the wrong type.
+fn locate(text: &str, span: std::ops::Range<usize>, message: &str) -> (usize, String, String) {
+    let pos = span.start.min(text.len());
+    let line_of = |p: usize| text[..p.min(text.len())].matches('\n').count() + 1;
+    let nodes = collect_nodes(text);
+    let contains = |s: &std::ops::Range<usize>| s.start <= pos && pos < s.end;
+    // The innermost key or value holding the error (ties: the deeper node, listed later).
+    let innermost = nodes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, n)| {
+            let by_value = contains(&n.span).then(|| n.span.len());
+            let by_key = n.key_span.as_ref().filter(|s| contains(s)).map(|s| s.len());
+            by_value.into_iter().chain(by_key).min().map(|len| (len, i))
+        })
+        .min_by_key(|&(len, i)| (len, std::cmp::Reverse(i)))
+        .map(|(_, i)| i);
+    let Some(mut at) = innermost else {
+        return locate_by_line(text, pos, &nodes);
+    };
+    // Narrow an error on a whole table to the key the message names.
+    if nodes[at].container {
+        let found = if let Some(name) = unknown_field_name(message) {
+            match nodes
+                .iter()
+                .position(|n| n.parent == Some(at) && n.key.as_deref() == Some(name.as_str()))
+            {
+                Some(i) => Some(i),
+                None => {
+                    // Not found in the parsed tree: still name it under its table.
+                    let n = &nodes[at];
+                    return (
+                        line_of(n.span.start),
+                        format!("{}.{name}", n.path),
+                        value_text(text, &n.span),
+                    );
+                }
+            }
+        } else {
+            let wanted = unknown_variant_name(message)
+                .map(|v| Scalar::Str(v.to_string()))
+                .or_else(|| unexpected_scalar(message));
+            wanted.and_then(|w| {
+                let mut hits = (0..nodes.len())
+                    .filter(|&i| i != at && nodes[i].scalar == w && within(&nodes, i, at));
+                match (hits.next(), hits.next()) {
+                    (Some(i), None) => Some(i),
+                    _ => None,
+                }
+            })
+        };
+        if let Some(i) = found {
+            at = i;
+        }
+    }
+    let n = &nodes[at];
+    let line = line_of(n.key_span.as_ref().map_or(n.span.start, |s| s.start));
+    (line, n.path.clone(), value_text(text, &n.span))
+}
+
+/// The source text of a value, on one line (a value spanning lines is cut after its first).
+fn value_text(text: &str, span: &std::ops::Range<usize>) -> String {
+    let raw = text.get(span.clone()).unwrap_or("").trim();
+    match raw.split_once('\n') {
+        Some((first, _)) => format!("{} …", first.trim_end()),
+        None => raw.to_string(),
+    }
+}
+
+/// Fallback when no parsed key holds the error (e.g. a syntax error the parser dropped): the
+/// `key = value` text of the line at `pos`, under the innermost `[table]` / `[[table]]` header
+/// above it.
+fn locate_by_line(text: &str, pos: usize, nodes: &[Node]) -> (usize, String, String) {
     let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
     let line_end = text[pos..].find('\n').map_or(text.len(), |i| pos + i);
     let line_no = text[..line_start].matches('\n').count() + 1;
     let line = text[line_start..line_end].trim();
-    // The innermost [table] header above this line, for a dotted field path.
-    let table = text[..line_start]
-        .lines()
-        .rev()
-        .map(str::trim)
-        .find(|l| l.starts_with('[') && !l.starts_with("[["))
-        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+    let table = nodes
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| n.header && n.span.start < line_start)
+        .max_by_key(|&(i, n)| (n.span.start, i))
+        .map(|(_, n)| n.path.clone());
     match line.split_once('=') {
         Some((key, value)) => {
             let key = key.trim();
@@ -171,9 +397,28 @@ mod tests {
     fn locate_names_table_key_and_value() {
         let text = "a = 1\n[mass]\nmass_kg = \"heavy\"\n";
         let pos = text.find("\"heavy\"").unwrap();
-        let (line, field, value) = locate(text, pos);
+        let (line, field, value) = locate(text, pos..pos + 7, "invalid type");
         assert_eq!(line, 3);
         assert_eq!(field, "mass.mass_kg");
         assert_eq!(value, "\"heavy\"");
+    }
+
+    #[test]
+    fn locate_names_array_of_tables_elements_by_index() {
+        let text = "[v]\nx = 1\n[[d]]\na = 1\n[[d]]\na = 2\n[d.sub]\nk = \"bad\"\n";
+        let pos = text.find("\"bad\"").unwrap();
+        let (line, field, value) = locate(text, pos..pos + 5, "invalid type");
+        assert_eq!(
+            (line, field.as_str(), value.as_str()),
+            (8, "d[1].sub.k", "\"bad\"")
+        );
+        // A syntax error the parser cannot place still gets its element's path.
+        let text = "[v]\nx = 1\n[[d]]\na = 1\n[[d]]\na = 2.2.2\n";
+        let pos = text.find("2.2.2").unwrap();
+        let (line, field, value) = locate(text, pos..pos + 5, "invalid float");
+        assert_eq!(
+            (line, field.as_str(), value.as_str()),
+            (6, "d[1].a", "2.2.2")
+        );
     }
 }

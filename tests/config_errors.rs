@@ -1,5 +1,6 @@
-//! Bad airframe input gives an error naming file, field and value — never a panic.
+//! Bad airframe and campaign input gives an error naming file, field and value — never a panic.
 
+use flightbench::campaign::{Campaign, CampaignError, DEFAULT_SPEC_TOML};
 use flightbench::config::ConfigError;
 use flightbench::model::airframe::{Airframe, BUILTIN_AIRFRAME_TOML};
 use std::path::PathBuf;
@@ -58,7 +59,7 @@ fn unknown_field_is_rejected_by_name() {
     let text = BUILTIN_AIRFRAME_TOML.replace("[geometry]", "[geometry]\nwing_sweep_deg = 40.0");
     let (e, msg) = load_err("unknown.toml", &text);
     match e {
-        ConfigError::Parse { field, .. } => assert_eq!(field, "wing_sweep_deg"),
+        ConfigError::Parse { field, .. } => assert_eq!(field, "geometry.wing_sweep_deg"),
         other => panic!("{other}"),
     }
     assert!(msg.contains("40.0"), "{msg}");
@@ -117,4 +118,136 @@ fn missing_file_is_an_io_error_naming_it() {
     let e = Airframe::from_file(std::path::Path::new("/nonexistent/airframe.toml")).unwrap_err();
     assert!(matches!(e, ConfigError::Io { .. }));
     assert!(e.to_string().contains("/nonexistent/airframe.toml"));
+}
+
+/// The nightly spec with `from` replaced by `to` (exactly once: the edit must take).
+fn nightly_with(from: &str, to: &str) -> String {
+    assert_eq!(DEFAULT_SPEC_TOML.matches(from).count(), 1, "`{from}`");
+    DEFAULT_SPEC_TOML.replacen(from, to, 1)
+}
+
+/// 1-based line of the first occurrence of `needle` in `text`.
+fn line_of(text: &str, needle: &str) -> usize {
+    let pos = text
+        .find(needle)
+        .unwrap_or_else(|| panic!("`{needle}` not in text"));
+    text[..pos].matches('\n').count() + 1
+}
+
+/// Load campaign spec text as file `name`; it must be refused with a parse error naming the
+/// file, the full field path `field` and the value `value`, on the line holding `at`.
+#[track_caller]
+fn assert_spec_parse_error(name: &str, text: &str, field: &str, value: &str, at: &str) {
+    let e = match Campaign::from_toml_str(name, text, None) {
+        Err(CampaignError::Config(e)) => e,
+        Err(other) => panic!("expected a spec parse error, got: {other}"),
+        Ok(_) => panic!("{name}: the spec loaded"),
+    };
+    let msg = e.to_string();
+    for part in [name, &format!("field `{field}`"), &format!("= {value}:")] {
+        assert!(msg.contains(part), "`{part}` missing from: {msg}");
+    }
+    match e {
+        ConfigError::Parse {
+            file,
+            line,
+            field: f,
+            value: v,
+            ..
+        } => {
+            assert_eq!(file, name, "{msg}");
+            assert_eq!(f, field, "{msg}");
+            assert_eq!(v, value, "{msg}");
+            assert_eq!(line, line_of(text, at), "{msg}");
+        }
+        other => panic!("expected a parse error, got: {other}"),
+    }
+}
+
+#[test]
+fn unknown_distribution_kind_names_the_dispersion_by_index() {
+    let text = nightly_with(
+        "kind = \"normal\", mean = -0.10, sigma = 0.03",
+        "kind = \"gauss\", mean = -0.10, sigma = 0.03",
+    );
+    assert_spec_parse_error(
+        "gauss.toml",
+        &text,
+        "dispersions[2].dist.kind",
+        "\"gauss\"",
+        "kind = \"gauss\"",
+    );
+}
+
+#[test]
+fn unknown_dispersion_target_names_the_dispersion_by_index() {
+    let text = nightly_with(
+        "target = \"uncertainty.d_cy\"",
+        "target = \"uncertainty.d_cq\"",
+    );
+    assert_spec_parse_error(
+        "target.toml",
+        &text,
+        "dispersions[1].target",
+        "\"uncertainty.d_cq\"",
+        "uncertainty.d_cq",
+    );
+}
+
+#[test]
+fn string_in_a_correlation_matrix_names_the_group_and_element() {
+    let text = nightly_with(
+        "matrix = [[1.0, -0.5], [-0.5, 1.0]]",
+        "matrix = [[1.0, \"strong\"], [-0.5, 1.0]]",
+    );
+    assert_spec_parse_error(
+        "matrix.toml",
+        &text,
+        "correlations[0].matrix[0][1]",
+        "\"strong\"",
+        "\"strong\"",
+    );
+}
+
+#[test]
+fn unknown_key_in_a_distribution_is_named_under_its_dispersion() {
+    let text = nightly_with(
+        "kind = \"normal\", mean = -0.01, sigma = 0.005",
+        "kind = \"normal\", mean = -0.01, sigma = 0.005, sd = 1",
+    );
+    assert_spec_parse_error("sd.toml", &text, "dispersions[0].dist.sd", "1", "sd = 1");
+}
+
+#[test]
+fn errors_in_sub_tables_of_an_array_element_name_the_element() {
+    // A dispersion written with a `[dispersions.dist]` sub-table after the correlation group:
+    // it is the last element of `dispersions`, wherever it stands in the file.
+    let n = DEFAULT_SPEC_TOML.matches("[[dispersions]]").count();
+    let block = |max: &str| {
+        format!(
+            "{DEFAULT_SPEC_TOML}\n[[dispersions]]\ntarget = \"plant.iz_scale\"\n\
+             [dispersions.dist]\nkind = \"uniform\"\nmin = 0.9\nmax = {max}\n"
+        )
+    };
+    // The well-formed block loads: the error below is the value, not the layout.
+    Campaign::from_toml_str("sub.toml", &block("1.1"), None).unwrap();
+    let text = block("\"big\"");
+    assert_spec_parse_error(
+        "sub.toml",
+        &text,
+        &format!("dispersions[{n}].dist.max"),
+        "\"big\"",
+        "max = \"big\"",
+    );
+    // The same mistake in a plain table and in a dotted key keeps its table path.
+    let text = nightly_with("count = 10 }", "count = \"ten\" }");
+    assert_spec_parse_error("worst.toml", &text, "worst.count", "\"ten\"", "\"ten\"");
+    let text = nightly_with("p95_rel = 0.15", "p95_rel = \"high\"");
+    assert_spec_parse_error(
+        "verdict.toml",
+        &text,
+        "verdict.p95_rel",
+        "\"high\"",
+        "p95_rel = ",
+    );
 }

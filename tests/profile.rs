@@ -333,7 +333,7 @@ fn unknown_kind_and_unknown_field_are_rejected_with_their_names() {
                      thrust_n = { kind = \"constant\", value = 7000 }\n";
     match parse_toml::<Commands>("s.toml", bad_field) {
         Err(ConfigError::Parse { field, message, .. }) => {
-            assert_eq!(field, "width", "{message}");
+            assert_eq!(field, "alpha_deg.width", "{message}");
         }
         other => panic!("expected a parse error, got {other:?}"),
     }
