@@ -149,3 +149,85 @@ fn a_diverging_dispersion_is_a_recorded_failure_and_the_campaign_completes() {
         .lines()
         .any(|l| l.contains(",diverged,false,diverged at t = ")));
 }
+
+#[test]
+fn a_thrust_scale_on_a_trim_only_profile_is_refused_never_silently_ignored() {
+    use flightbench::sim::scenario::Scenario;
+    use std::process::Command;
+    const TRIM_ONLY: &str = "thrust.knots=[[0.5, \"trim\"]]";
+    // The scale multiplies numeric knots only (a "trim" knot keeps the run starting in trim):
+    // on a profile without one, a scale other than 1 is an error naming field and value.
+    let set = |extra: &[&str]| -> Vec<String> {
+        std::iter::once(TRIM_ONLY)
+            .chain(extra.iter().copied())
+            .map(str::to_string)
+            .collect()
+    };
+    Scenario::load("herbst-case1", &set(&[])).unwrap();
+    let e = Scenario::load("herbst-case1", &set(&["thrust.scale=1.1"])).unwrap_err();
+    let msg = e.to_string();
+    for part in [
+        "herbst-case1",
+        "field `thrust.scale` = 1.1",
+        "numeric thrust knots",
+    ] {
+        assert!(msg.contains(part), "`{part}` missing from: {msg}");
+    }
+    // A profile with a numeric knot takes the scale, and the schedule shows it.
+    let scaled = Scenario::load("herbst-case1", &["thrust.scale=1.1".to_string()]).unwrap();
+    let nominal = Scenario::load("herbst-case1", &[]).unwrap();
+    let peak = |s: &Scenario| {
+        s.build()
+            .unwrap()
+            .closed_loop
+            .schedule
+            .thrust_n
+            .value_range()
+            .1
+    };
+    assert!((peak(&scaled) / peak(&nominal) - 1.1).abs() < 1e-12);
+
+    // The nightly dispersions (thrust.scale uniform in [0.95, 1.05]) over the trim-only profile:
+    // refused at load, although the middle value 1 alone would be a valid scenario.
+    let with_base = |text: String| {
+        let from = "set = [\"duration_s=8.0\"]";
+        assert!(text.contains(from));
+        text.replacen(
+            from,
+            &format!("set = [\"duration_s=8.0\", '{TRIM_ONLY}']"),
+            1,
+        )
+    };
+    let text = with_base(short_spec_toml(6, ""));
+    let msg = match Campaign::from_toml_str("trim-only.toml", &text, None) {
+        Ok(_) => panic!("a thrust.scale dispersion on a trim-only profile must be refused at load"),
+        Err(e) => e.to_string(),
+    };
+    for part in ["trim-only.toml", "thrust.scale", "numeric thrust knots"] {
+        assert!(msg.contains(part), "`{part}` missing from: {msg}");
+    }
+
+    // A thrust.scale dispersion away from 1 is refused at load: exit 2, nothing runs.
+    let text = with_base(short_spec_toml(6, "")).replacen(
+        "target = \"thrust.scale\"\ndist = { kind = \"uniform\", min = 0.95, max = 1.05 }",
+        "target = \"thrust.scale\"\ndist = { kind = \"uniform\", min = 1.0, max = 1.1 }",
+        1,
+    );
+    assert!(text.contains("min = 1.0, max = 1.1"));
+    let dir = fresh_dir("trim-only/bad");
+    let spec = write_spec(&dir, "trim-only.toml", &text);
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(["campaign", "run", spec.to_str().unwrap(), "--out"])
+        .arg(&out)
+        .arg("-q")
+        .output()
+        .expect("binary runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for part in ["trim-only.toml", "thrust.scale", "numeric thrust knots"] {
+        assert!(err.contains(part), "`{part}` missing from: {err}");
+    }
+    assert!(!out.join("runs.jsonl").exists(), "nothing may run");
+}

@@ -145,8 +145,9 @@ impl Target {
         Target::all().into_iter().find(|t| t.path() == path)
     }
 
-    /// Write `v` into the spec. Errors (with a reason) only for a command peak on a profile
-    /// kind that has no single peak (`ramp`, `step`, `sum`).
+    /// Write `v` into the spec. Errors (with a reason) for a command peak on a profile kind that
+    /// has no single peak (`ramp`, `step`, `sum`) and for a thrust level on a profile with no
+    /// numeric knot (it would have no effect).
     pub fn apply(&self, spec: &mut ScenarioSpec, v: f64) -> Result<(), String> {
         let u = &mut spec.uncertainty;
         let pl = &mut spec.plant;
@@ -179,7 +180,7 @@ impl Target {
                 Some(a) => *a = v,
                 None => return Err(format!("no actuator {i}")),
             },
-            Target::ThrustScale => spec.thrust.scale = v,
+            Target::ThrustScale => spec.thrust.set_scale(v)?,
             Target::InitialAltitudeM => spec.initial.altitude_m = v,
             Target::InitialAlphaDeg => spec.initial.alpha_deg = v,
             Target::CommandPeak(c) => {

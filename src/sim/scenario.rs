@@ -77,10 +77,16 @@ pub struct ThrustSpec {
     /// `[time_s, thrust_n | "trim"]` pairs.
     pub knots: Vec<(f64, ThrustValue)>,
     /// Thrust level: multiplies every numeric knot (not `"trim"`, so the run still starts in
-    /// trim). Default 1.
+    /// trim). Default 1. A scale other than 1 on a profile without a numeric knot would have no
+    /// effect and is a validation error.
     #[serde(default = "unit_scale", skip_serializing_if = "is_unit_scale")]
     pub scale: f64,
 }
+
+/// Why a thrust level cannot apply to a profile made only of `"trim"` knots.
+const NO_NUMERIC_KNOT: &str = "`thrust.scale` multiplies only numeric thrust knots (a \"trim\" \
+     knot keeps the trim thrust so the run starts in trim), and `thrust.knots` has none: the \
+     scale would have no effect; add a numeric knot or leave the scale at 1";
 
 fn unit_scale() -> f64 {
     1.0
@@ -91,6 +97,23 @@ fn is_unit_scale(v: &f64) -> bool {
 }
 
 impl ThrustSpec {
+    /// Does the profile have a numeric knot, i.e. something [`ThrustSpec::scale`] acts on?
+    pub fn has_numeric_knot(&self) -> bool {
+        self.knots
+            .iter()
+            .any(|(_, v)| matches!(v, ThrustValue::Newton(_)))
+    }
+
+    /// Set the thrust level, as a `thrust.scale` dispersion does. Refused (with the reason) on
+    /// a profile without a numeric knot, whatever the value: no level could change such a run.
+    pub fn set_scale(&mut self, v: f64) -> Result<(), String> {
+        if !self.has_numeric_knot() {
+            return Err(String::from(NO_NUMERIC_KNOT));
+        }
+        self.scale = v;
+        Ok(())
+    }
+
     /// The thrust profile with `"trim"` replaced by the trim thrust.
     pub fn resolve(&self, trim_thrust_n: f64) -> Profile {
         Profile::Knots {
@@ -588,6 +611,9 @@ fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigErr
     v.positive("envelope.beta_max_deg", e.beta_max_deg)?;
     v.non_negative("envelope.vt_min_m_s", e.vt_min_m_s)?;
     v.in_range("thrust.scale", s.thrust.scale, 0.2, 5.0)?;
+    if s.thrust.scale != 1.0 && !s.thrust.has_numeric_knot() {
+        return Err(v.error("thrust.scale", s.thrust.scale, NO_NUMERIC_KNOT));
+    }
     let u = &s.unsteady;
     for (i, a) in u.a_scale.iter().enumerate() {
         v.in_range(&format!("unsteady.a_scale[{i}]"), *a, 0.0, 10.0)?;
