@@ -231,3 +231,63 @@ fn a_thrust_scale_on_a_trim_only_profile_is_refused_never_silently_ignored() {
     }
     assert!(!out.join("runs.jsonl").exists(), "nothing may run");
 }
+
+#[test]
+fn every_dispersion_target_reaches_the_built_plant_alone() {
+    // Each target of the catalogue, set alone on the nightly base scenario, is read back from
+    // the built plant, trim state or command schedule, and moves no other target's reading
+    // (the thrust level aside, whose reading follows the trim thrust on a "trim" knot).
+    use flightbench::campaign::dispersion::{Channel, Coefficient};
+    let c = Campaign::default_nightly().unwrap();
+    let nominal = &c.base;
+    let built0 = nominal.build().unwrap();
+    let all = Target::all();
+    assert!(all.len() >= 35, "{} targets", all.len());
+    let reading = |b: &flightbench::sim::scenario::BuiltScenario| -> Vec<f64> {
+        all.iter().map(|t| t.read_back(b, nominal)).collect()
+    };
+    let before = reading(&built0);
+    for (k, t) in all.iter().enumerate() {
+        let v = match t {
+            Target::Uncertainty(Coefficient::Cx) => -0.012,
+            Target::Uncertainty(_) => -0.007,
+            Target::UnsteadyAScale(_) => 1.1,
+            Target::UnsteadyBScale => 0.9,
+            Target::UnsteadyOnsetShiftRad => 0.02,
+            Target::MassScale => 1.04,
+            Target::InertiaScale(_) => 0.97,
+            Target::CgXOffsetM => 0.05,
+            Target::BandwidthScale(_) => 0.9,
+            Target::RateLimitScale(_) => 0.85,
+            Target::ThrustScale => 1.03,
+            Target::InitialAltitudeM => before[k] + 300.0,
+            Target::InitialAlphaDeg => before[k] + 1.0,
+            Target::CommandPeak(Channel::AlphaDeg) => 60.0,
+            Target::CommandPeak(Channel::BetaDeg) => 2.0,
+            Target::CommandPeak(Channel::PsDps) => 40.0,
+        };
+        assert_ne!(
+            v, before[k],
+            "{t}: the test value must differ from the nominal"
+        );
+        let mut spec = nominal.spec.clone();
+        t.apply(&mut spec, v)
+            .unwrap_or_else(|e| panic!("{t} = {v}: {e}"));
+        let built = nominal
+            .with_spec(spec)
+            .and_then(|s| s.build())
+            .unwrap_or_else(|e| panic!("{t} = {v}: {e}"));
+        let after = reading(&built);
+        assert!(
+            (after[k] - v).abs() <= 1e-12 * v.abs().max(1.0),
+            "{t}: set {v}, the built scenario uses {}",
+            after[k]
+        );
+        for (j, other) in all.iter().enumerate() {
+            if j == k || *other == Target::ThrustScale {
+                continue;
+            }
+            assert_eq!(after[j], before[j], "setting {t} moved {other}");
+        }
+    }
+}
