@@ -56,6 +56,14 @@ fn telemetry_benches(c: &mut Criterion) {
     group.bench_function("herbst_case1_30s_mcap_memory_4mib_chunks", |b| {
         b.iter(|| black_box(logged_to_memory(&sc, &prov, large_chunks)))
     });
+    // The opt-in decimated log (`run --mcap-every 20`): per-step topics at 10 Hz.
+    let every20 = McapOptions {
+        log_every_steps: 20,
+        ..single
+    };
+    group.bench_function("herbst_case1_30s_mcap_memory_every_20_steps", |b| {
+        b.iter(|| black_box(logged_to_memory(&sc, &prov, every20)))
+    });
     let dir = std::env::temp_dir().join(format!("flightbench-bench-{}", std::process::id()));
     let path = dir.join("herbst-case1.mcap");
     group.bench_function("herbst_case1_30s_mcap_file", |b| {

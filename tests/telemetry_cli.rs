@@ -335,3 +335,42 @@ fn inspect_and_export_into_a_closed_pipe_end_quietly() {
         assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn mcap_every_writes_a_decimated_file_and_refuses_zero() {
+    let path = dir().join("every/herbst-10hz.mcap");
+    let _ = std::fs::remove_file(&path);
+    let o = flightbench(&[
+        "run",
+        "herbst-case1",
+        "--mcap",
+        s(&path),
+        "--mcap-every",
+        "20",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let file = read_file(&path).unwrap();
+    let id = file.channel_id("/plant/state").unwrap();
+    // 6001 samples at the 5 ms step: 0, 20, …, 6000 → 301 at 10 Hz.
+    assert_eq!(file.messages_on(id).count(), 301);
+    let full = std::fs::metadata(herbst_file()).unwrap().len();
+    let small = std::fs::metadata(&path).unwrap().len();
+    assert!(small * 10 < full, "{small} bytes vs {full} at every step");
+    let o = flightbench(&[
+        "run",
+        "herbst-case1",
+        "--mcap",
+        s(&path),
+        "--force",
+        "--mcap-every",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("--mcap-every"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = flightbench(&["run", "herbst-case1", "--mcap-every", "20"]);
+    assert_eq!(o.status.code(), Some(2), "--mcap-every needs --mcap");
+}

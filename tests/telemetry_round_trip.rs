@@ -580,3 +580,116 @@ fn the_foxglove_layout_names_only_paths_that_exist_in_a_run() {
     keys.sort_unstable();
     assert_eq!(ids, keys);
 }
+
+/// Run `name` with `overrides` once, logging to memory at every step and at every `every`-th
+/// step side by side; returns both files and the frames.
+fn full_and_decimated(
+    name: &str,
+    overrides: &[&str],
+    every: u64,
+) -> (McapFile, McapFile, Vec<Frame>) {
+    use std::io::Cursor;
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let sc = Scenario::load(name, &overrides).expect("scenario");
+    let prov = Provenance::of_scenario(&sc);
+    let sink = |log_every_steps| {
+        let options = McapOptions {
+            log_every_steps,
+            ..McapOptions::default()
+        };
+        McapSink::new(Cursor::new(Vec::new()), &sc, &prov, options).expect("sink")
+    };
+    let (mut full, mut decimated) = (sink(1), sink(every));
+    let mut frames = Vec::new();
+    let mut recorder = |f: &Frame| frames.push(*f);
+    let result = run_scenario(&sc, &mut [&mut full, &mut decimated, &mut recorder]).expect("run");
+    let end = RunEnd::of(&result);
+    let read = |s: McapSink<Cursor<Vec<u8>>>, what: &str| {
+        let (_, out) = s.finish_into_inner(&end).expect("finish");
+        flightbench::telemetry::read::read_bytes(std::path::Path::new(what), &out.into_inner())
+            .expect("read back")
+    };
+    (read(full, "full"), read(decimated, "decimated"), frames)
+}
+
+#[test]
+fn a_decimated_log_holds_the_full_logs_messages_at_every_kth_step_and_the_last() {
+    let every = 7;
+    let (full, dec, frames) = full_and_decimated("herbst-case1", &[], every);
+    let n = frames.len() as u64;
+    assert_eq!(n, 6001);
+    // k = 0, 7, …, 5999 and the last sample 6000, written when the run ends.
+    let kept: Vec<u64> = (0..n).filter(|k| k % every == 0 || *k == n - 1).collect();
+    assert_eq!(kept.len(), 858 + 1);
+    for t in topics::all().iter().take(N_STEP_TOPICS) {
+        let (cf, cd) = (
+            full.channel_id(t.topic).unwrap(),
+            dec.channel_id(t.topic).unwrap(),
+        );
+        let all: Vec<_> = full.messages_on(cf).collect();
+        let some: Vec<_> = dec.messages_on(cd).collect();
+        assert_eq!(all.len() as u64, n, "{}", t.topic);
+        assert_eq!(some.len(), kept.len(), "{}", t.topic);
+        for (m, &k) in some.iter().zip(&kept) {
+            let f = all[k as usize];
+            assert_eq!(m.log_time, f.log_time, "{} sample {k}", t.topic);
+            // Bit for bit the same message, /metrics included: the running metrics are
+            // computed at every step whatever is logged.
+            assert_eq!(m.data, f.data, "{} sample {k}", t.topic);
+        }
+    }
+    // The events are those of the full-rate run; only the closing line counts other samples.
+    let logs = |f: &McapFile| -> Vec<(u64, Vec<u8>)> {
+        let id = f.channel_id(topics::LOG).unwrap();
+        f.messages_on(id)
+            .map(|m| (m.log_time, m.data.clone()))
+            .collect()
+    };
+    let (lf, ld) = (logs(&full), logs(&dec));
+    assert!(lf.len() > 3, "events expected in Herbst case 1");
+    assert_eq!(lf.len(), ld.len());
+    assert_eq!(lf[..lf.len() - 1], ld[..ld.len() - 1]);
+    let (text, _) = last_log(&dec);
+    assert_eq!(text, format!("run completed: {} samples", kept.len()));
+    // The rate is recorded in the provenance; a full-rate file has no such key.
+    let key = flightbench::telemetry::provenance::LOG_EVERY_STEPS_KEY;
+    let md = |f: &McapFile| f.metadata[0].1.get(key).cloned();
+    assert_eq!(md(&dec).as_deref(), Some("7"));
+    assert_eq!(md(&full), None);
+    assert_eq!(dec.decode_all().unwrap(), dec.statistics.message_count);
+}
+
+#[test]
+fn a_decimated_log_of_a_diverging_run_ends_with_the_last_sample() {
+    let (full, dec, frames) = full_and_decimated("herbst-case1", &["controller.gamma1=1e6"], 50);
+    let last = time_ns(frames.last().unwrap().t_s);
+    for f in [&full, &dec] {
+        let id = f.channel_id(topics::PLANT_STATE).unwrap();
+        assert_eq!(f.messages_on(id).last().unwrap().log_time, last);
+        let (text, level) = last_log(f);
+        assert!(text.contains("diverged at t = "), "{text}");
+        assert_eq!(level, 4, "ERROR");
+    }
+    assert!(
+        frames.len() % 50 != 1,
+        "the last sample must be off the 50-step grid here"
+    );
+}
+
+#[test]
+fn a_zero_log_rate_is_refused() {
+    let sc = Scenario::load("herbst-case1", &[]).unwrap();
+    let options = McapOptions {
+        log_every_steps: 0,
+        ..McapOptions::default()
+    };
+    let e = McapSink::new(
+        std::io::Cursor::new(Vec::new()),
+        &sc,
+        &Provenance::of_scenario(&sc),
+        options,
+    )
+    .err()
+    .expect("refused");
+    assert!(e.to_string().contains("`log_every_steps` = 0"), "{e}");
+}

@@ -26,6 +26,11 @@ pub struct RunArgs {
     /// Replace an existing MCAP file.
     #[arg(long, requires = "mcap")]
     pub force: bool,
+    /// Log the per-step topics at every K-th step only (and the last), for a smaller file;
+    /// metrics and events stay those of every step. Default 1: every channel at every step.
+    #[arg(long, value_name = "K", requires = "mcap", default_value_t = 1,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub mcap_every: u64,
 }
 
 pub fn list() -> anyhow::Result<i32> {
@@ -45,7 +50,7 @@ pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     let sc = Scenario::load(&args.scenario, &args.overrides)?;
     let result = match &args.mcap {
-        Some(path) => run_logged(&sc, path, args.force)?,
+        Some(path) => run_logged(&sc, path, args.force, args.mcap_every)?,
         None => run_scenario(&sc, &mut [])?,
     };
     if args.json {
@@ -58,11 +63,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 
 /// Run with every channel logged to `path`. Ctrl-C ends the run early as an interrupted run;
 /// the file is finished in every case and names how the run ended.
-fn run_logged(sc: &Scenario, path: &Path, force: bool) -> anyhow::Result<RunResult> {
+fn run_logged(sc: &Scenario, path: &Path, force: bool, every: u64) -> anyhow::Result<RunResult> {
     let provenance = Provenance::of_scenario(sc);
     // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
-    // hand-over than it overlaps (`benches/telemetry.rs`: 341 ms vs 244 ms for 30 s of Herbst).
-    let options = McapOptions::default();
+    // hand-over than it overlaps (`benches/telemetry.rs`: 189 ms vs 103 ms for 30 s of Herbst).
+    let options = McapOptions {
+        log_every_steps: every,
+        ..McapOptions::default()
+    };
     let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
     let stop = Arc::new(AtomicBool::new(false));
     let flag = Arc::clone(&stop);

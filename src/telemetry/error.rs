@@ -80,6 +80,12 @@ pub enum TelemetryError {
     Metrics(#[from] crate::metrics::MetricsError),
     #[error("the MCAP writer was already finished")]
     Finished,
+    #[error("MCAP option `{field}` = {value}: {reason}")]
+    Option {
+        field: &'static str,
+        value: String,
+        reason: &'static str,
+    },
 }
 
 impl TelemetryError {

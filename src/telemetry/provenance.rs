@@ -8,6 +8,8 @@ use std::collections::BTreeMap;
 
 /// Name of the metadata record.
 pub const METADATA_NAME: &str = "flightbench.provenance";
+/// Metadata key of a decimated log's rate: per-step topics at every K-th step (absent: K = 1).
+pub const LOG_EVERY_STEPS_KEY: &str = "log_every_steps";
 /// Attachment names.
 pub const SCENARIO_ATTACHMENT: &str = "scenario.toml";
 pub const AIRFRAME_ATTACHMENT: &str = "airframe.toml";

@@ -8,7 +8,9 @@
 
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
-use super::provenance::{Provenance, AIRFRAME_ATTACHMENT, METADATA_NAME, SCENARIO_ATTACHMENT};
+use super::provenance::{
+    Provenance, AIRFRAME_ATTACHMENT, LOG_EVERY_STEPS_KEY, METADATA_NAME, SCENARIO_ATTACHMENT,
+};
 use super::topics::{self, TopicInfo};
 use crate::metrics::{MetricReport, Metrics};
 use crate::model::airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
@@ -29,12 +31,19 @@ use std::path::Path;
 /// simulation per core), chunks of 512 KiB: a chunk that fits zstd's level-1 window (512 KiB)
 /// is compressed without the window wrapping (`benches/telemetry.rs`: 2 % faster than 4 MiB
 /// chunks for the logged 30 s Herbst run, for a file 0.2 % larger).
+///
+/// `log_every_steps` = K > 1 logs the per-step topics at every K-th integration sample only
+/// (from t = 0, plus always the run's last sample), for small files at a lower rate: a
+/// deliberate departure from "every channel at every step", which stays the default (K = 1).
+/// Metrics and events are still computed at every sample, so `/metrics` and the `/log`
+/// events are those of the full-rate run; the provenance metadata records K.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct McapOptions {
     pub compress: bool,
     pub compression_level: u32,
     pub compression_threads: u32,
     pub chunk_size: u64,
+    pub log_every_steps: u64,
 }
 
 impl Default for McapOptions {
@@ -44,6 +53,7 @@ impl Default for McapOptions {
             compression_level: 1,
             compression_threads: 0,
             chunk_size: 512 << 10,
+            log_every_steps: 1,
         }
     }
 }
@@ -107,6 +117,11 @@ pub struct McapSink<W: Write + Seek> {
     truth: Uncertainty,
     events: Events,
     path: Vec<[f64; 3]>,
+    /// Per-step topics are logged at every `every`-th frame.
+    every: u64,
+    /// Frames observed, and the last one when it was not logged (written at the end).
+    frames: u64,
+    unlogged_last: Option<Box<Frame>>,
     samples: u64,
     last_ns: u64,
     error: Option<TelemetryError>,
@@ -171,6 +186,13 @@ impl<W: Write + Seek> McapSink<W> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
+        if options.log_every_steps == 0 {
+            return Err(TelemetryError::Option {
+                field: "log_every_steps",
+                value: options.log_every_steps.to_string(),
+                reason: "must be >= 1 (1 logs every step)",
+            });
+        }
         let af = scenario.airframe.clone();
         let metrics = Metrics::from_airframe(scenario.spec.step_s, &af)?;
         let opts = mcap::WriteOptions::new()
@@ -200,7 +222,16 @@ impl<W: Write + Seek> McapSink<W> {
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: METADATA_NAME.to_string(),
-                metadata: provenance.metadata(),
+                metadata: {
+                    let mut m = provenance.metadata();
+                    if options.log_every_steps > 1 {
+                        m.insert(
+                            LOG_EVERY_STEPS_KEY.to_string(),
+                            options.log_every_steps.to_string(),
+                        );
+                    }
+                    m
+                },
             })
             .map_err(write_err("<metadata>"))?;
         for (name, text) in [
@@ -230,6 +261,9 @@ impl<W: Write + Seek> McapSink<W> {
             truth: scenario.spec.uncertainty,
             events: Events::default(),
             path: Vec::new(),
+            every: options.log_every_steps,
+            frames: 0,
+            unlogged_last: None,
             samples: 0,
             last_ns: 0,
             error: None,
@@ -287,16 +321,19 @@ impl<W: Write + Seek> McapSink<W> {
         {
             self.report = self.metrics.finish().ok();
         }
-        let report = self.report.unwrap_or_else(empty_report);
-        let mut msgs = std::mem::take(&mut self.messages);
-        msgs.fill(frame, &self.airframe, &self.truth, &report);
-        let r = self.write_step(ns, &msgs);
-        self.messages = msgs;
-        r?;
-        self.samples += 1;
+        let k = self.frames;
+        self.frames += 1;
+        if k % self.every == 0 {
+            self.write_sample(frame, ns)?;
+            self.unlogged_last = None;
+        } else {
+            match &mut self.unlogged_last {
+                Some(last) => **last = *frame,
+                None => self.unlogged_last = Some(Box::new(*frame)),
+            }
+        }
         self.last_ns = ns;
         self.detect_events(frame, ns)?;
-        let k = self.samples - 1;
         if k % PATH_POINT_EVERY == 0 {
             let x = &frame.plant_state;
             self.path.push([x.east, x.north, x.h]);
@@ -305,6 +342,18 @@ impl<W: Write + Seek> McapSink<W> {
             let scene = convert::flight_path_scene(&self.path, ns);
             self.write(topic_index::SCENE, ns, &scene)?;
         }
+        Ok(())
+    }
+
+    /// Fill the per-step messages from `frame` (with the running metrics) and write them.
+    fn write_sample(&mut self, frame: &Frame, ns: u64) -> Result<(), TelemetryError> {
+        let report = self.report.unwrap_or_else(empty_report);
+        let mut msgs = std::mem::take(&mut self.messages);
+        msgs.fill(frame, &self.airframe, &self.truth, &report);
+        let r = self.write_step(ns, &msgs);
+        self.messages = msgs;
+        r?;
+        self.samples += 1;
         Ok(())
     }
 
@@ -399,8 +448,12 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// [`McapSink::finish`], returning the underlying writer too.
     pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(WriteSummary, W), TelemetryError> {
-        let logging_error = self.error.take();
+        let mut logging_error = self.error.take();
         let ns = self.last_ns;
+        // A decimated log always ends with the run's last sample (its end or its divergence).
+        if let (Some(last), None) = (self.unlogged_last.take(), &logging_error) {
+            logging_error = self.write_sample(&last, ns).err();
+        }
         let (level, text) = match (end, &logging_error) {
             (_, Some(e)) => (Level::Error, format!("logging failed: {e}")),
             (RunEnd::Completed, None) => (
