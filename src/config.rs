@@ -63,18 +63,25 @@ pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String), Config
     Ok((value, text))
 }
 
+/// The name quoted in backticks right after `prefix` in a serde message (`unknown field `x`, …`).
+fn backticked_after<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
+    let rest = message.strip_prefix(prefix)?.strip_prefix('`')?;
+    Some(&rest[..rest.find('`')?])
+}
+
 /// The field name in a serde "unknown field `name`, expected …" message.
 pub fn unknown_field_name(message: &str) -> Option<String> {
-    let rest = message.strip_prefix("unknown field `")?;
-    let end = rest.find('`')?;
-    Some(rest[..end].to_string())
+    backticked_after(message, "unknown field ").map(str::to_string)
 }
 
 /// The variant name in a serde "unknown variant `name`, expected …" message.
 fn unknown_variant_name(message: &str) -> Option<&str> {
-    let rest = message.strip_prefix("unknown variant `")?;
-    let end = rest.find('`')?;
-    Some(&rest[..end])
+    backticked_after(message, "unknown variant ")
+}
+
+/// 1-based line number of byte offset `pos` (clamped to the text).
+fn line_at(text: &str, pos: usize) -> usize {
+    text[..pos.min(text.len())].matches('\n').count() + 1
 }
 
 /// A scalar value as written in a document, or as quoted by a serde "invalid type/value" message.
@@ -232,7 +239,6 @@ fn within(nodes: &[Node], mut i: usize, ancestor: usize) -> bool {
 /// key the message names: the unknown field, the unknown variant, or the value of the wrong type.
 fn locate(text: &str, span: std::ops::Range<usize>, message: &str) -> (usize, String, String) {
     let pos = span.start.min(text.len());
-    let line_of = |p: usize| text[..p.min(text.len())].matches('\n').count() + 1;
     let nodes = collect_nodes(text);
     let contains = |s: &std::ops::Range<usize>| s.start <= pos && pos < s.end;
     // The innermost key or value holding the error (ties: the deeper node, listed later).
@@ -261,7 +267,7 @@ fn locate(text: &str, span: std::ops::Range<usize>, message: &str) -> (usize, St
                     // Not found in the parsed tree: still name it under its table.
                     let n = &nodes[at];
                     return (
-                        line_of(n.span.start),
+                        line_at(text, n.span.start),
                         format!("{}.{name}", n.path),
                         value_text(text, &n.span),
                     );
@@ -285,7 +291,7 @@ fn locate(text: &str, span: std::ops::Range<usize>, message: &str) -> (usize, St
         }
     }
     let n = &nodes[at];
-    let line = line_of(n.key_span.as_ref().map_or(n.span.start, |s| s.start));
+    let line = line_at(text, n.key_span.as_ref().map_or(n.span.start, |s| s.start));
     (line, n.path.clone(), value_text(text, &n.span))
 }
 
@@ -304,7 +310,7 @@ fn value_text(text: &str, span: &std::ops::Range<usize>) -> String {
 fn locate_by_line(text: &str, pos: usize, nodes: &[Node]) -> (usize, String, String) {
     let line_start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
     let line_end = text[pos..].find('\n').map_or(text.len(), |i| pos + i);
-    let line_no = text[..line_start].matches('\n').count() + 1;
+    let line_no = line_at(text, line_start);
     let line = text[line_start..line_end].trim();
     let table = nodes
         .iter()
@@ -393,11 +399,16 @@ impl<'a> Validator<'a> {
 mod tests {
     use super::*;
 
+    /// [`locate`] an error spanning the first `needle` of `text`.
+    fn locate_at(text: &str, needle: &str, message: &str) -> (usize, String, String) {
+        let pos = text.find(needle).unwrap();
+        locate(text, pos..pos + needle.len(), message)
+    }
+
     #[test]
     fn locate_names_table_key_and_value() {
         let text = "a = 1\n[mass]\nmass_kg = \"heavy\"\n";
-        let pos = text.find("\"heavy\"").unwrap();
-        let (line, field, value) = locate(text, pos..pos + 7, "invalid type");
+        let (line, field, value) = locate_at(text, "\"heavy\"", "invalid type");
         assert_eq!(line, 3);
         assert_eq!(field, "mass.mass_kg");
         assert_eq!(value, "\"heavy\"");
@@ -406,16 +417,14 @@ mod tests {
     #[test]
     fn locate_names_array_of_tables_elements_by_index() {
         let text = "[v]\nx = 1\n[[d]]\na = 1\n[[d]]\na = 2\n[d.sub]\nk = \"bad\"\n";
-        let pos = text.find("\"bad\"").unwrap();
-        let (line, field, value) = locate(text, pos..pos + 5, "invalid type");
+        let (line, field, value) = locate_at(text, "\"bad\"", "invalid type");
         assert_eq!(
             (line, field.as_str(), value.as_str()),
             (8, "d[1].sub.k", "\"bad\"")
         );
         // A syntax error the parser cannot place still gets its element's path.
         let text = "[v]\nx = 1\n[[d]]\na = 1\n[[d]]\na = 2.2.2\n";
-        let pos = text.find("2.2.2").unwrap();
-        let (line, field, value) = locate(text, pos..pos + 5, "invalid float");
+        let (line, field, value) = locate_at(text, "2.2.2", "invalid float");
         assert_eq!(
             (line, field.as_str(), value.as_str()),
             (6, "d[1].a", "2.2.2")
