@@ -101,9 +101,7 @@ fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
         )));
     }
     let r = read_journal(dir, false)?;
-    if r.is_empty() {
-        return Err(usage("the campaign holds no runs".into()));
-    }
+    // N >= 1 is validated, so this also refuses a directory without runs.
     if r.len() as u64 != m.spec.runs {
         return Err(usage(format!(
             "holds {} of its {} runs; finish it with `campaign run … --resume`",

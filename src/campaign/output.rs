@@ -43,6 +43,11 @@ pub fn create_out_dir(out: &Path) -> Result<(), CampaignError> {
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))
 }
 
+/// The name prefix of [`write_atomic`]'s temporary for the file `name` (the process id follows).
+fn temporary_prefix(name: &str) -> String {
+    format!(".{name}.tmp-")
+}
+
 /// Write `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
     write_atomic_with(path, |w| w.write_all(bytes))
@@ -59,7 +64,7 @@ pub fn write_atomic_with(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let tmp = dir.join(format!("{}{}", temporary_prefix(&name), std::process::id()));
     let written = (|| -> std::io::Result<()> {
         let f = File::create(&tmp)?;
         let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
@@ -85,7 +90,7 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
         let ours = [MANIFEST, RUNS_CSV, SUMMARY, REPORT].iter().any(|f| {
-            name.strip_prefix(&format!(".{f}.tmp-"))
+            name.strip_prefix(&temporary_prefix(f))
                 .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
         });
         if ours {
@@ -461,11 +466,17 @@ pub fn peak_rss_mb() -> Option<f64> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn stale_temporaries_of_a_killed_process_are_removed_and_nothing_else() {
-        let dir = std::env::temp_dir().join(format!("flightbench-stale-{}", std::process::id()));
+    /// An empty scratch directory for one test.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("flightbench-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn stale_temporaries_of_a_killed_process_are_removed_and_nothing_else() {
+        let dir = scratch("stale");
         let stale = [
             ".summary.json.tmp-4242",
             ".runs.csv.tmp-7",
@@ -492,9 +503,7 @@ mod tests {
 
     #[test]
     fn an_atomic_write_replaces_the_file_whole_or_not_at_all() {
-        let dir = std::env::temp_dir().join(format!("flightbench-atomic-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("atomic");
         let path = dir.join("table.csv");
         write_atomic_with(&path, |w| {
             for i in 0..100_000u64 {
