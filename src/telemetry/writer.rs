@@ -121,7 +121,7 @@ pub struct McapSink<W: Write + Seek> {
     every: u64,
     /// Frames observed, and the last one when it was not logged (written at the end).
     frames: u64,
-    unlogged_last: Option<Box<Frame>>,
+    unlogged_last: Option<Frame>,
     samples: u64,
     last_ns: u64,
     error: Option<TelemetryError>,
@@ -327,10 +327,7 @@ impl<W: Write + Seek> McapSink<W> {
             self.write_sample(frame, ns)?;
             self.unlogged_last = None;
         } else {
-            match &mut self.unlogged_last {
-                Some(last) => **last = *frame,
-                None => self.unlogged_last = Some(Box::new(*frame)),
-            }
+            self.unlogged_last = Some(*frame);
         }
         self.last_ns = ns;
         self.detect_events(frame, ns)?;
