@@ -146,19 +146,25 @@ fn rerun_and_resume_follow_the_directory_run_count() {
     let o = flightbench(&["campaign", "run", spec, "--out", out_s, "--resume", "-q"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(journal_lines(&out), 7);
-    // The summary's rerun commands name the spec; they work for indices above its run count.
+    // The summary's rerun commands name the spec; run one, as printed, for an index above the
+    // spec's run count (the worst-run list holds all 7 runs).
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     let above = summary["worst"]
         .as_array()
         .unwrap()
         .iter()
-        .find(|w| w["index"].as_u64().unwrap() >= 5);
-    let index = above
-        .map_or(6, |w| w["index"].as_u64().unwrap())
-        .to_string();
-    let o = flightbench(&["campaign", "rerun", spec, "--index", &index]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        .find(|w| w["index"].as_u64().unwrap() >= 5)
+        .expect("a worst run with index >= 5");
+    let index = above["index"].as_u64().unwrap().to_string();
+    let command = above["rerun"].as_str().unwrap();
+    assert_eq!(
+        command,
+        format!("flightbench campaign rerun {spec} --index {index}")
+    );
+    let args: Vec<&str> = command.split(' ').skip(1).collect();
+    let o = flightbench(&args);
+    assert_eq!(o.status.code(), Some(0), "{command}: {}", stderr(&o));
     // Against the directory, the same index reproduces its recorded run.
     let o = flightbench(&["campaign", "rerun", out_s, "--index", &index]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -408,22 +414,14 @@ fn shards_come_from_cluster_environments() {
     let e = Shard::resolve(Some("1/4"), Some(8), env(&[])).unwrap_err();
     assert!(e.to_string().contains("drop --shard-count"), "{e}");
     // A Slurm array with a step (`--array=2-14:3`: tasks 2, 5, 8, 11, 14).
-    let stepped = |id: &'static str| {
-        let pairs: &'static [(&'static str, &'static str)] = match id {
-            "11" => &[
-                ("SLURM_ARRAY_TASK_ID", "11"),
-                ("SLURM_ARRAY_TASK_MIN", "2"),
-                ("SLURM_ARRAY_TASK_STEP", "3"),
-                ("SLURM_ARRAY_TASK_COUNT", "5"),
-            ],
-            _ => &[
-                ("SLURM_ARRAY_TASK_ID", "12"),
-                ("SLURM_ARRAY_TASK_MIN", "2"),
-                ("SLURM_ARRAY_TASK_STEP", "3"),
-                ("SLURM_ARRAY_TASK_COUNT", "5"),
-            ],
-        };
-        Shard::resolve(None, None, env(pairs))
+    let stepped = |id: &str| {
+        Shard::resolve(None, None, |k: &str| match k {
+            "SLURM_ARRAY_TASK_ID" => Some(id.to_string()),
+            "SLURM_ARRAY_TASK_MIN" => Some("2".into()),
+            "SLURM_ARRAY_TASK_STEP" => Some("3".into()),
+            "SLURM_ARRAY_TASK_COUNT" => Some("5".into()),
+            _ => None,
+        })
     };
     assert_eq!(stepped("11").unwrap(), Shard::new(3, 5).unwrap());
     let e = stepped("12").unwrap_err();
