@@ -3,7 +3,6 @@
 
 use flightbench::model::{trim, Plant, PlantState, TrimRequest};
 use flightbench::sim::{simulate, steps_for, Envelope, OpenLoop, DEFAULT_STEP_S};
-use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
@@ -14,9 +13,10 @@ pub struct DemoArgs {
     /// Elevator doublet amplitude [deg] (+ for 1 s from t = 1 s, − for 1 s after).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub doublet_deg: f64,
-    /// Airframe TOML file (default: the built-in surrogate).
-    #[arg(long)]
-    pub airframe: Option<PathBuf>,
+    /// Airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a
+    /// directory of tables (default: the built-in surrogate).
+    #[arg(long, value_name = "NAME|FILE|DIR")]
+    pub airframe: Option<String>,
 }
 
 pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
@@ -40,8 +40,8 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
         t.delta_rad[1].to_degrees()
     );
     println!(
-        "Open loop, elevator doublet of {} deg at t = 1–3 s (surrogate airframe):",
-        args.doublet_deg
+        "Open loop, elevator doublet of {} deg at t = 1–3 s ({}):",
+        args.doublet_deg, plant.airframe.name
     );
     let base = t.input();
     let amp = args.doublet_deg.to_radians();

@@ -56,8 +56,12 @@ pub enum Command {
 
 #[derive(Debug, Subcommand)]
 pub enum ShowWhat {
-    /// The built-in airframe TOML (copy it, edit it, pass it with --airframe).
-    Airframe,
+    /// A built-in airframe TOML (copy it, edit it, pass it with --airframe).
+    Airframe {
+        /// `surrogate` (default) or `f16-tp1538`.
+        #[arg(default_value = "surrogate")]
+        name: String,
+    },
     /// A scenario, fully resolved (base merged, overrides applied).
     Scenario {
         /// Built-in name or file.
@@ -76,10 +80,22 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         Command::Trim(args) => trim::run(&args),
         Command::Show {
-            what: ShowWhat::Airframe,
+            what: ShowWhat::Airframe { name },
         } => {
-            print!("{}", flightbench::model::airframe::BUILTIN_AIRFRAME_TOML);
-            Ok(0)
+            use flightbench::model::airframe::{builtin_airframe_names, BUILTIN_AIRFRAMES};
+            match BUILTIN_AIRFRAMES.iter().find(|(n, _)| *n == name) {
+                Some((_, text)) => {
+                    print!("{text}");
+                    Ok(0)
+                }
+                None => {
+                    eprintln!(
+                        "error: no built-in airframe `{name}` (built-in: {})",
+                        builtin_airframe_names()
+                    );
+                    Ok(2)
+                }
+            }
         }
         Command::Show {
             what: ShowWhat::Scenario { name, overrides },
@@ -103,12 +119,13 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     }
 }
 
-/// Load the airframe named on the command line, or the built-in one.
+/// Load the airframe named on the command line (a built-in name, an airframe TOML or a
+/// directory of tables), or the built-in surrogate.
 pub fn load_airframe(
-    path: Option<&std::path::Path>,
+    name: Option<&str>,
 ) -> Result<flightbench::model::Airframe, flightbench::config::ConfigError> {
-    match path {
-        Some(p) => flightbench::model::Airframe::from_file(p),
+    match name {
+        Some(n) => flightbench::model::Airframe::load(n, None),
         None => Ok(flightbench::model::Airframe::builtin()),
     }
 }

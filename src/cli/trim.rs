@@ -2,7 +2,6 @@
 
 use flightbench::model::{trim, Plant, TrimRequest, Uncertainty, ACTUATOR_NAMES};
 use serde::Serialize;
-use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct TrimArgs {
@@ -12,9 +11,10 @@ pub struct TrimArgs {
     /// Altitude [m].
     #[arg(long, default_value_t = 5000.0)]
     pub altitude_m: f64,
-    /// Airframe TOML file (default: the built-in F-16/MATV-class surrogate).
-    #[arg(long)]
-    pub airframe: Option<PathBuf>,
+    /// Airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a
+    /// directory of tables (default: the built-in F-16/MATV-class surrogate).
+    #[arg(long, value_name = "NAME|FILE|DIR")]
+    pub airframe: Option<String>,
     /// True uncertainty offsets of the plant (MODEL.md §4.3), added to the nominal coefficients.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub d_cx: f64,

@@ -98,25 +98,17 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
     let qs_n = qbar * af.s;
     let k = qs_n / (mass * vt);
 
-    let half_v = 0.5 / vt;
-    let nominal = aero::nominal_trig(
-        &tr,
-        p * af.b * half_v,
-        q * af.cbar * half_v,
-        r * af.b * half_v,
-        de,
-    );
-    let cd = aero::control_derivatives(m.alpha);
+    // The nominal aircraft's aerodynamics at the measured state and deflections, through the
+    // seam (§4.6): `total` for the known force, `bar` for f2, `control` for G2.
+    let ae = af.aerodynamics(&tr, vt, p, q, r, [da, de, dr]);
+    let (nominal, cd) = (ae.bar, ae.control);
 
     // Known body force Fk (§5.1): nominal aerodynamics with measured surface deflections,
     // exact nozzle force, gravity.
     let [q0, q1, q2, q3] = m.quat;
     let thrust = propulsion::exact(af, m.thrust_n, dyl, dyr, dzl, dzr);
-    let fk = Vector3::new(
-        qs_n * nominal.cx,
-        qs_n * (nominal.cy + cd.cy_da * da + cd.cy_dr * dr),
-        qs_n * (nominal.cz + cd.cz_de * de),
-    ) + thrust.force
+    let fk = Vector3::new(qs_n * ae.total[0], qs_n * ae.total[1], qs_n * ae.total[2])
+        + thrust.force
         + mass
             * G0
             * Vector3::new(

@@ -22,6 +22,11 @@ pub struct MomentEffectiveness {
     pub cm_de: f64,
     pub cn_da: f64,
     pub cn_dr: f64,
+    /// Cross derivatives of a table build-up (MODEL.md §4.6; zero for the surrogate).
+    pub cl_de: f64,
+    pub cm_da: f64,
+    pub cm_dr: f64,
+    pub cn_de: f64,
     /// Thrust per engine T [N].
     pub thrust_n: f64,
     /// Nozzle exit distance behind the CG, xT [m].
@@ -43,6 +48,10 @@ impl MomentEffectiveness {
             cm_de: cd.cm_de,
             cn_da: cd.cn_da,
             cn_dr: cd.cn_dr,
+            cl_de: cd.cl_de,
+            cm_da: cd.cm_da,
+            cm_dr: cd.cm_dr,
+            cn_de: cd.cn_de,
             thrust_n,
             x_t_m: af.x_t,
             y_t_m: af.y_t,
@@ -52,16 +61,22 @@ impl MomentEffectiveness {
     /// Commanded body moments `[Lc, Mc, Nc]` [N m] of an actuator command `u` [rad] (§9):
     /// `Lc = QS b (Cl_da u_a + Cl_dr u_r) + (T yT/2)(u_zl − u_zr)`,
     /// `Mc = QS cbar Cm_de u_e − T xT (u_zl + u_zr)`,
-    /// `Nc = QS b (Cn_da u_a + Cn_dr u_r) − T xT (u_yl + u_yr)`.
+    /// `Nc = QS b (Cn_da u_a + Cn_dr u_r) − T xT (u_yl + u_yr)`; a table build-up's cross
+    /// derivatives (`Cl_de`, `Cm_da`, `Cm_dr`, `Cn_de`, §4.6) add their terms, which are zero
+    /// for the surrogate.
     #[inline]
     pub fn moments(&self, u: &[f64; N_ACT]) -> [f64; 3] {
         let [ua, ue, ur, uyl, uyr, uzl, uzr] = *u;
         let qsb = self.qs_n * self.b_m;
+        let qsc = self.qs_n * self.cbar_m;
         let t = self.thrust_n;
         [
-            qsb * (self.cl_da * ua + self.cl_dr * ur) + 0.5 * t * self.y_t_m * (uzl - uzr),
-            self.qs_n * self.cbar_m * self.cm_de * ue - t * self.x_t_m * (uzl + uzr),
-            qsb * (self.cn_da * ua + self.cn_dr * ur) - t * self.x_t_m * (uyl + uyr),
+            qsb * (self.cl_da * ua + self.cl_de * ue + self.cl_dr * ur)
+                + 0.5 * t * self.y_t_m * (uzl - uzr),
+            qsc * self.cm_de * ue + qsc * (self.cm_da * ua + self.cm_dr * ur)
+                - t * self.x_t_m * (uzl + uzr),
+            qsb * (self.cn_da * ua + self.cn_de * ue + self.cn_dr * ur)
+                - t * self.x_t_m * (uyl + uyr),
         ]
     }
 }

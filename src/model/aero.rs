@@ -1,4 +1,5 @@
-//! Surrogate aerodynamic model (MODEL.md §4.1–4.4).
+//! Surrogate aerodynamic model (MODEL.md §4.1–4.4), one of the two implementations behind the
+//! aerodynamic seam [`super::aerodynamics::AeroModel`] (the other is the table build-up, §4.6).
 //!
 //! **This is an analytic surrogate, not the paper's data.** The paper used wind-tunnel tables
 //! (its ref. [36]) that are not public. MODEL.md §4 defines a C1 model with F-16-class magnitudes
@@ -89,6 +90,7 @@ pub struct NominalCoefficients {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trig {
     pub alpha: f64,
+    pub beta: f64,
     pub sa: f64,
     pub ca: f64,
     pub sb: f64,
@@ -102,6 +104,7 @@ impl Trig {
         let (sb, cb) = beta.sin_cos();
         Self {
             alpha,
+            beta,
             sa,
             ca,
             sb,
@@ -151,17 +154,85 @@ pub fn nominal_trig(tr: &Trig, phat: f64, qhat: f64, rhat: f64, de: f64) -> Nomi
     }
 }
 
-/// Control derivatives per rad, functions of alpha (§4.4 and §4.1, choice A3).
+/// Control derivatives per rad: `∂[CX, CY, CZ, Cl, Cm, Cn]/∂[da, de, dr]`.
+///
+/// The surrogate (§4.4 and §4.1, choice A3) has eight non-zero entries, functions of alpha; the
+/// table build-up (§4.6) also has `cx_de`, `cl_de`, `cn_de` (and, for another data set, any
+/// entry). The unused entries are exactly zero, so every formula that sums over them reduces to
+/// the surrogate's bit for bit.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControlDerivatives {
+    pub cx_da: f64,
+    pub cx_de: f64,
+    pub cx_dr: f64,
     pub cy_da: f64,
+    pub cy_de: f64,
     pub cy_dr: f64,
+    pub cz_da: f64,
     pub cz_de: f64,
+    pub cz_dr: f64,
     pub cl_da: f64,
+    pub cl_de: f64,
     pub cl_dr: f64,
+    pub cm_da: f64,
     pub cm_de: f64,
+    pub cm_dr: f64,
     pub cn_da: f64,
+    pub cn_de: f64,
     pub cn_dr: f64,
+}
+
+impl ControlDerivatives {
+    /// From rows `∂[cx, cy, cz, cl, cm, cn]/∂[da, de, dr]`.
+    pub fn from_rows(d: &[[f64; 3]; 6]) -> Self {
+        Self {
+            cx_da: d[0][0],
+            cx_de: d[0][1],
+            cx_dr: d[0][2],
+            cy_da: d[1][0],
+            cy_de: d[1][1],
+            cy_dr: d[1][2],
+            cz_da: d[2][0],
+            cz_de: d[2][1],
+            cz_dr: d[2][2],
+            cl_da: d[3][0],
+            cl_de: d[3][1],
+            cl_dr: d[3][2],
+            cm_da: d[4][0],
+            cm_de: d[4][1],
+            cm_dr: d[4][2],
+            cn_da: d[5][0],
+            cn_de: d[5][1],
+            cn_dr: d[5][2],
+        }
+    }
+
+    /// The rows `∂[cx, cy, cz, cl, cm, cn]/∂[da, de, dr]`.
+    pub fn rows(&self) -> [[f64; 3]; 6] {
+        [
+            [self.cx_da, self.cx_de, self.cx_dr],
+            [self.cy_da, self.cy_de, self.cy_dr],
+            [self.cz_da, self.cz_de, self.cz_dr],
+            [self.cl_da, self.cl_de, self.cl_dr],
+            [self.cm_da, self.cm_de, self.cm_dr],
+            [self.cn_da, self.cn_de, self.cn_dr],
+        ]
+    }
+
+    /// The affine model `bar + (∂C/∂δ) δ` at surface deflections `[da, de, dr]` (§4.3 without
+    /// eta and dC): `[CX, CY, CZ, Cl, Cm, Cn]`.
+    #[inline]
+    pub fn apply(&self, bar: &NominalCoefficients, s: [f64; 3]) -> [f64; 6] {
+        let [da, de, dr] = s;
+        [
+            bar.cx + self.cx_da * da + self.cx_de * de + self.cx_dr * dr,
+            bar.cy + self.cy_da * da + self.cy_de * de + self.cy_dr * dr,
+            bar.cz + self.cz_da * da + self.cz_de * de + self.cz_dr * dr,
+            bar.cl + self.cl_da * da + self.cl_de * de + self.cl_dr * dr,
+            bar.cm + self.cm_da * da + self.cm_de * de + self.cm_dr * dr,
+            bar.cn + self.cn_da * da + self.cn_de * de + self.cn_dr * dr,
+        ]
+    }
 }
 
 /// §4.4: `es = 1 − 0.8 S2060`, `CY_da = 0.03 es`, …; §4.1: `Cm_de = −0.55 (1 − 0.7 S2060)`,
@@ -179,6 +250,7 @@ pub fn control_derivatives(alpha: f64) -> ControlDerivatives {
         cm_de: -0.55 * ee,
         cn_da: -0.005 * es,
         cn_dr: -0.065 * es,
+        ..ControlDerivatives::default()
     }
 }
 

@@ -6,14 +6,36 @@
 //! [`AirframeSpec`] is the document as written (degrees, readable names); [`Airframe`] is the
 //! validated, derived form the dynamics use (radians, inertia parameters c1..c9).
 
+use super::aerodynamics::{AeroModel, TableAero};
+use super::tables::{TableError, TableFile, TableSet, TermAdjust, BUILTIN_TABLES};
 use crate::config::{self, ConfigError, Validator};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
 
-/// The built-in airframe document.
+/// The built-in airframe document (the surrogate).
 pub const BUILTIN_AIRFRAME_TOML: &str = include_str!("data/f16_matv.toml");
 /// Name under which the built-in airframe is reported in errors and provenance.
 pub const BUILTIN_AIRFRAME_NAME: &str = "<built-in airframe f16_matv.toml>";
+/// The built-in TP-1538 F-16 airframe document.
+pub const F16_TP1538_TOML: &str = include_str!("data/f16-tp1538.toml");
+
+/// The built-in airframes by name: the surrogate (the default of every scenario that names no
+/// airframe) and the NASA TP-1538 F-16 tables with the paper's thrust vectoring.
+pub const BUILTIN_AIRFRAMES: [(&str, &str); 2] = [
+    ("surrogate", BUILTIN_AIRFRAME_TOML),
+    ("f16-tp1538", F16_TP1538_TOML),
+];
+
+/// Names of the built-in airframes, comma-separated (for messages).
+pub fn builtin_airframe_names() -> String {
+    BUILTIN_AIRFRAMES
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// Number of actuators (Table 1): da, de, dr, dyl, dyr, dzl, dzr.
 pub const N_ACT: usize = 7;
@@ -89,6 +111,38 @@ impl ActuatorsSpec {
     }
 }
 
+/// Which aerodynamic model an airframe flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AeroKind {
+    /// The analytic surrogate of MODEL.md §4 (the default when `[aerodynamics]` is absent).
+    Surrogate,
+    /// Gridded tables with the build-up of MODEL.md §4.6.
+    Tables,
+}
+
+/// `[aerodynamics]` of an airframe document (MODEL.md §4.6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AeroSpec {
+    pub model: AeroKind,
+    /// The table set: a built-in name (`f16-tp1538`) or a directory of CSV tables (relative to
+    /// the airframe file).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tables: Option<String>,
+    /// Individual table files by table name (relative to the airframe file): they complete the
+    /// set of `tables` or replace its tables of the same name; without `tables` they must be
+    /// the whole set.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub files: BTreeMap<String, PathBuf>,
+    /// The data's moment reference centre, fraction of c̄ (TP-1538: 0.35).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_cg_ref_frac: Option<f64>,
+    /// The airframe's centre of gravity, fraction of c̄.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x_cg_frac: Option<f64>,
+}
+
 /// The airframe document as written in TOML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -98,6 +152,9 @@ pub struct AirframeSpec {
     pub geometry: GeometrySpec,
     pub propulsion: PropulsionSpec,
     pub actuators: ActuatorsSpec,
+    /// The aerodynamic model (absent: the surrogate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aerodynamics: Option<AeroSpec>,
 }
 
 /// Inertia parameters of MODEL.md §2.3 (Stevens & Lewis, Ixz only).
@@ -162,8 +219,17 @@ pub struct Airframe {
     pub act_mag_limit: [f64; N_ACT],
     /// Actuator rate limits R [rad/s].
     pub act_rate_limit: [f64; N_ACT],
+    /// The aerodynamic model (MODEL.md §4 surrogate or §4.6 tables).
+    pub aero: AeroModel,
     /// The document this airframe was built from.
     pub spec: AirframeSpec,
+}
+
+/// The built-in table set, parsed once per process.
+fn builtin_tables() -> Result<Arc<TableSet>, TableError> {
+    static SET: OnceLock<Result<Arc<TableSet>, TableError>> = OnceLock::new();
+    SET.get_or_init(|| TableSet::builtin().map(Arc::new))
+        .clone()
 }
 
 impl Airframe {
@@ -176,21 +242,191 @@ impl Airframe {
         }
     }
 
-    /// Parse and validate an airframe document; `file` names it in errors.
+    /// A built-in airframe by name ([`BUILTIN_AIRFRAMES`]).
+    pub fn builtin_named(name: &str) -> Option<Result<Self, ConfigError>> {
+        let (n, text) = BUILTIN_AIRFRAMES.iter().find(|(n, _)| *n == name)?;
+        Some(if *n == "surrogate" {
+            Ok(Self::builtin())
+        } else {
+            Self::from_toml_str(&format!("<built-in airframe {n}>"), text)
+        })
+    }
+
+    /// Is `name` a built-in airframe?
+    pub fn is_builtin_name(name: &str) -> bool {
+        BUILTIN_AIRFRAMES.iter().any(|(n, _)| *n == name)
+    }
+
+    /// An airframe named on a command line or in a scenario: a built-in name, an airframe TOML,
+    /// or a directory of tables (flown on the `f16-tp1538` airframe's mass, geometry, nozzles
+    /// and actuators). Relative paths are relative to `dir` when given.
+    pub fn load(name_or_path: &str, dir: Option<&Path>) -> Result<Self, ConfigError> {
+        if let Some(a) = Self::builtin_named(name_or_path) {
+            return a;
+        }
+        let path = match dir {
+            Some(d) if Path::new(name_or_path).is_relative() => d.join(name_or_path),
+            _ => PathBuf::from(name_or_path),
+        };
+        if path.is_dir() {
+            let mut spec: AirframeSpec =
+                config::parse_toml("<built-in airframe f16-tp1538>", F16_TP1538_TOML)?;
+            spec.name = format!("tables of {} on the f16-tp1538 airframe", path.display());
+            if let Some(a) = spec.aerodynamics.as_mut() {
+                a.tables = Some(path.display().to_string());
+                a.files.clear();
+            }
+            return Self::from_spec(&path.display().to_string(), spec);
+        }
+        if !path.is_file() {
+            return Err(ConfigError::Invalid {
+                file: name_or_path.to_string(),
+                field: String::from("airframe"),
+                value: format!("\"{name_or_path}\""),
+                reason: format!(
+                    "not a built-in airframe ({}), an airframe TOML file or a directory of tables",
+                    builtin_airframe_names()
+                ),
+            });
+        }
+        Self::from_file(&path)
+    }
+
+    /// Parse and validate an airframe document; `file` names it in errors (relative table
+    /// paths are relative to the working directory).
     pub fn from_toml_str(file: &str, text: &str) -> Result<Self, ConfigError> {
         let spec: AirframeSpec = config::parse_toml(file, text)?;
         Self::from_spec(file, spec)
     }
 
-    /// Load and validate an airframe file.
+    /// Load and validate an airframe file (relative table paths are relative to it).
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let (spec, _text): (AirframeSpec, String) = config::load_toml(path)?;
-        Self::from_spec(&path.display().to_string(), spec)
+        Self::from_spec_in(&path.display().to_string(), spec, path.parent())
     }
 
-    /// Validate a parsed document: every number finite, mass and inertias positive, Gamma > 0,
-    /// geometry positive, thrust range ordered, actuator limits positive.
+    /// [`Self::from_spec_in`] with paths relative to the working directory.
     pub fn from_spec(file: &str, spec: AirframeSpec) -> Result<Self, ConfigError> {
+        Self::from_spec_in(file, spec, None)
+    }
+
+    /// Validate a parsed document and load its aerodynamic model; relative table paths are
+    /// relative to `dir`.
+    pub fn from_spec_in(
+        file: &str,
+        spec: AirframeSpec,
+        dir: Option<&Path>,
+    ) -> Result<Self, ConfigError> {
+        let aero = Self::aero_model(file, spec.aerodynamics.as_ref(), dir)?;
+        Self::with_aero(file, spec, aero)
+    }
+
+    /// The aerodynamic model of an `[aerodynamics]` table (MODEL.md §4.6).
+    fn aero_model(
+        file: &str,
+        spec: Option<&AeroSpec>,
+        dir: Option<&Path>,
+    ) -> Result<AeroModel, ConfigError> {
+        let v = Validator::new(file);
+        let Some(a) = spec else {
+            return Ok(AeroModel::Surrogate);
+        };
+        if a.model == AeroKind::Surrogate {
+            if a.tables.is_some() || !a.files.is_empty() {
+                return Err(v.error(
+                    "aerodynamics.model",
+                    "\"surrogate\"",
+                    "the surrogate reads no tables: remove `tables` and `files` or set model = \"tables\"",
+                ));
+            }
+            return Ok(AeroModel::Surrogate);
+        }
+        let frac = |field: &str, x: Option<f64>| -> Result<f64, ConfigError> {
+            let x = x.ok_or_else(|| {
+                v.error(field, "(missing)", "a table airframe needs its CG and the data's reference CG (fractions of the chord)")
+            })?;
+            v.in_range(field, x, -1.0, 2.0)
+        };
+        let x_cg_ref_frac = frac("aerodynamics.x_cg_ref_frac", a.x_cg_ref_frac)?;
+        let x_cg_frac = frac("aerodynamics.x_cg_frac", a.x_cg_frac)?;
+        let resolve = |p: &Path| match dir {
+            Some(d) if p.is_relative() => d.join(p),
+            _ => p.to_path_buf(),
+        };
+        let in_file = |e: TableError| -> ConfigError {
+            match e {
+                TableError::Io { file: f, message } => ConfigError::Io { file: f, message },
+                other => ConfigError::Invalid {
+                    file: file.to_string(),
+                    field: String::from("aerodynamics"),
+                    value: a
+                        .tables
+                        .clone()
+                        .map_or_else(|| String::from("(files)"), |t| format!("\"{t}\"")),
+                    reason: other.to_string(),
+                },
+            }
+        };
+        let set = if a.files.is_empty() && a.tables.as_deref() == Some(BUILTIN_TABLES) {
+            builtin_tables().map_err(in_file)?
+        } else {
+            let mut files: Vec<TableFile> = match a.tables.as_deref() {
+                None => Vec::new(),
+                Some(BUILTIN_TABLES) => super::tables::BUILTIN_TABLE_FILES
+                    .iter()
+                    .map(|(n, t)| TableFile {
+                        name: (*n).to_string(),
+                        file: format!("<built-in {BUILTIN_TABLES}>/{n}.csv"),
+                        text: (*t).to_string(),
+                    })
+                    .collect(),
+                Some(d) => {
+                    let path = resolve(Path::new(d));
+                    if !path.is_dir() {
+                        return Err(v.error(
+                            "aerodynamics.tables",
+                            format!("\"{d}\""),
+                            &format!(
+                                "not a built-in table set ({BUILTIN_TABLES}) or a directory ({} does not exist or is not a directory)",
+                                path.display()
+                            ),
+                        ));
+                    }
+                    TableSet::read_dir(&path).map_err(in_file)?
+                }
+            };
+            for (name, p) in &a.files {
+                let path = resolve(p);
+                if !path.is_file() {
+                    return Err(v.error(
+                        &format!("aerodynamics.files.{name}"),
+                        format!("\"{}\"", p.display()),
+                        &format!("no such table file {}", path.display()),
+                    ));
+                }
+                let f = TableSet::read_file(name, &path).map_err(in_file)?;
+                files.retain(|g| g.name != *name);
+                files.push(f);
+            }
+            let source = match &a.tables {
+                Some(t) if a.files.is_empty() => t.clone(),
+                Some(t) => format!("{t} with {} file(s) of {file}", a.files.len()),
+                None => format!("the files of {file}"),
+            };
+            Arc::new(TableSet::from_files(&source, files).map_err(in_file)?)
+        };
+        Ok(AeroModel::Tables(Box::new(TableAero {
+            set,
+            x_cg_ref_frac,
+            x_cg_frac,
+            adjust: TermAdjust::default(),
+        })))
+    }
+
+    /// Validate a parsed document's constants with a given aerodynamic model: every number
+    /// finite, mass and inertias positive, Gamma > 0, geometry positive, thrust range ordered,
+    /// actuator limits positive.
+    pub fn with_aero(file: &str, spec: AirframeSpec, aero: AeroModel) -> Result<Self, ConfigError> {
         let v = Validator::new(file);
         let m = &spec.mass;
         v.positive("mass.mass_kg", m.mass_kg)?;
@@ -265,8 +501,34 @@ impl Airframe {
             act_bandwidth: bw,
             act_mag_limit: mag,
             act_rate_limit: rate,
+            aero,
             spec,
         })
+    }
+
+    /// A digest of the aerodynamic data this airframe reads (the table set's SHA-256), `None`
+    /// for the surrogate (whose model is code).
+    pub fn aero_digest(&self) -> Option<&str> {
+        match &self.aero {
+            AeroModel::Surrogate => None,
+            AeroModel::Tables(t) => Some(&t.set.digest),
+        }
+    }
+
+    /// The aerodynamic model at one instant (the seam of MODEL.md §4.6).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn aerodynamics(
+        &self,
+        tr: &super::aero::Trig,
+        vt: f64,
+        p: f64,
+        q: f64,
+        r: f64,
+        surfaces: [f64; 3],
+    ) -> super::aerodynamics::AeroEval {
+        self.aero
+            .evaluate(self.b, self.cbar, tr, vt, p, q, r, surfaces)
     }
 }
 

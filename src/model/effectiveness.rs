@@ -36,28 +36,32 @@ pub fn g2_trig(
     let roll_l = c.c3 * ca + c.c4 * sa; // ps row, per unit L
     let roll_n = c.c4 * ca + c.c9 * sa; // ps row, per unit N
     let yaw_l = -c.c3 * sa + c.c4 * ca; // rs row, per unit L
-    let g11 = qs
-        * b
-        * ((c.c3 * cd.cl_da + c.c4 * cd.cn_da) * ca + (c.c4 * cd.cl_da + c.c9 * cd.cn_da) * sa);
-    let g13 = qs
-        * b
-        * ((c.c3 * cd.cl_dr + c.c4 * cd.cn_dr) * ca + (c.c4 * cd.cl_dr + c.c9 * cd.cn_dr) * sa);
-    let g22 = c.c7 * qs * af.cbar * cd.cm_de;
-    let g31 = -qs
-        * b
-        * ((c.c3 * cd.cl_da + c.c4 * cd.cn_da) * sa - (c.c4 * cd.cl_da + c.c9 * cd.cn_da) * ca);
-    let g33 = -qs
-        * b
-        * ((c.c3 * cd.cl_dr + c.c4 * cd.cn_dr) * sa - (c.c4 * cd.cl_dr + c.c9 * cd.cn_dr) * ca);
+                                        // Surface column j (da, de, dr) of the rate rows (§2.6 applied to QS b Cl_j, QS cbar Cm_j,
+                                        // QS b Cn_j; §3.3). The surrogate's only non-zero entries are g11, g13, g22, g31, g33; the
+                                        // cross entries (a table's Cl_de, Cn_de, Cm_da, …) use the same mapping.
+    let roll =
+        |cl: f64, cn: f64| qs * b * ((c.c3 * cl + c.c4 * cn) * ca + (c.c4 * cl + c.c9 * cn) * sa);
+    let yaw =
+        |cl: f64, cn: f64| -qs * b * ((c.c3 * cl + c.c4 * cn) * sa - (c.c4 * cl + c.c9 * cn) * ca);
+    let pitch = |cm: f64| c.c7 * qs * af.cbar * cm;
+    let g11 = roll(cd.cl_da, cd.cn_da);
+    let g12 = roll(cd.cl_de, cd.cn_de);
+    let g13 = roll(cd.cl_dr, cd.cn_dr);
+    let g21 = pitch(cd.cm_da);
+    let g22 = pitch(cd.cm_de);
+    let g23 = pitch(cd.cm_dr);
+    let g31 = yaw(cd.cl_da, cd.cn_da);
+    let g32 = yaw(cd.cl_de, cd.cn_de);
+    let g33 = yaw(cd.cl_dr, cd.cn_dr);
     let g14 = -roll_n * t * af.x_t;
     let g16 = roll_l * t * af.y_t / 2.0;
     let g26 = -c.c7 * t * af.x_t;
     let g34 = (c.c4 * sa - c.c9 * ca) * t * af.x_t;
     let g36 = yaw_l * t * af.y_t / 2.0;
     G2Matrix::from_row_slice(&[
-        g11, 0.0, g13, g14, g14, g16, -g16, //
-        0.0, g22, 0.0, 0.0, 0.0, g26, g26, //
-        g31, 0.0, g33, g34, g34, g36, -g36,
+        g11, g12, g13, g14, g14, g16, -g16, //
+        g21, g22, g23, 0.0, 0.0, g26, g26, //
+        g31, g32, g33, g34, g34, g36, -g36,
     ])
 }
 

@@ -6,11 +6,14 @@
 
 pub mod actuators;
 pub mod aero;
+pub mod aerodynamics;
 pub mod airframe;
 pub mod atmosphere;
 pub mod effectiveness;
 pub mod plant;
 pub mod propulsion;
+pub mod table;
+pub mod tables;
 pub mod trim;
 pub mod unsteady;
 pub mod variation;

@@ -9,10 +9,11 @@
 //! offsets `dC` (theta1, theta2), unsteady-model variations — are fixed for a run.
 
 use super::actuators;
-use super::aero::{self, ControlDerivatives, NominalCoefficients, Trig};
+use super::aero::{ControlDerivatives, NominalCoefficients, Trig};
 use super::airframe::{Airframe, N_ACT};
 use super::atmosphere::{self, Air, G0};
 use super::propulsion;
+use super::tables::GridExit;
 use super::unsteady::{self, UnsteadyCoefficients, UnsteadyVariation, N_ETA};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -244,10 +245,14 @@ pub struct PlantEval {
     /// `QS = Qbar S` [N].
     pub qs_n: f64,
     pub mach: f64,
-    /// Nominal ("bar") coefficients (§4.1–4.2).
+    /// Drift ("bar") coefficients: the model's coefficients minus the surface terms
+    /// (§4.1–4.2 for the surrogate; `total − (∂C/∂δ) δ` for tables, §4.6).
     pub nominal: NominalCoefficients,
-    /// Control derivatives at this alpha (§4.4).
+    /// Control derivatives at this state and these deflections (§4.4, §4.6).
     pub control: ControlDerivatives,
+    /// Which table edges the aerodynamic lookups were clamped at (§4.6; always inside for the
+    /// surrogate).
+    pub aero_exit: GridExit,
     /// Unsteady coefficients at this alpha (§4.5).
     pub unsteady: UnsteadyCoefficients,
     /// Total body-axis coefficients `[CX, CY, CZ, Cl, Cm, Cn]` (§4.3).
@@ -392,24 +397,18 @@ impl Plant {
         let qbar = 0.5 * air.density_kg_m3 * vt * vt;
         let qs_n = qbar * af.s;
 
-        // Aerodynamics (§4.1–4.4) with the true uncertainty (§4.3).
-        let half_v = 0.5 / vt;
-        let nominal = aero::nominal_trig(
-            &tr,
-            x.p * af.b * half_v,
-            x.q * af.cbar * half_v,
-            x.r * af.b * half_v,
-            de,
-        );
-        let cd = aero::control_derivatives(x.alpha);
+        // Aerodynamics (§4.1–4.4 surrogate or §4.6 tables, through the seam) with the unsteady
+        // states and the true uncertainty (§4.3).
+        let ae = af.aerodynamics(&tr, vt, x.p, x.q, x.r, [da, de, dr]);
+        let (nominal, cd, t) = (ae.bar, ae.control, ae.total);
         let eta = &x.eta;
         let coeffs = [
-            nominal.cx + dc.d_cx,
-            nominal.cy + cd.cy_da * da + cd.cy_dr * dr + eta[0] + dc.d_cy,
-            nominal.cz + cd.cz_de * de + eta[1] + dc.d_cz,
-            nominal.cl + cd.cl_da * da + cd.cl_dr * dr + eta[2] + dc.d_cl,
-            nominal.cm + cd.cm_de * de + eta[3] + dc.d_cm,
-            nominal.cn + cd.cn_da * da + cd.cn_dr * dr + eta[4] + dc.d_cn,
+            t[0] + dc.d_cx,
+            t[1] + eta[0] + dc.d_cy,
+            t[2] + eta[1] + dc.d_cz,
+            t[3] + eta[2] + dc.d_cl,
+            t[4] + eta[3] + dc.d_cm,
+            t[5] + eta[4] + dc.d_cn,
         ];
         let (aero_force, aero_moment) = if self.switches.aerodynamics {
             (
@@ -505,6 +504,7 @@ impl Plant {
             mach: vt / air.speed_of_sound_m_s,
             nominal,
             control: cd,
+            aero_exit: ae.exit,
             unsteady,
             coeffs,
             aero_force,

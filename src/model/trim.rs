@@ -107,6 +107,8 @@ impl Trim {
 
 const MAX_ITER: usize = 60;
 const TOL: f64 = 1e-11;
+/// Passes of the allocation fixed point of [`state_for`] for deflection-dependent derivatives.
+const MAX_ALLOCATION_PASSES: usize = 20;
 
 /// Build the trim state for unknowns `z` (see module docs).
 fn state_for(plant: &Plant, req: &TrimRequest, z: &V6) -> Option<(PlantState, PlantInput)> {
@@ -120,22 +122,50 @@ fn state_for(plant: &Plant, req: &TrimRequest, z: &V6) -> Option<(PlantState, Pl
         quat: euler_to_quat(phi, theta, 0.0),
         ..PlantState::default()
     };
-    // The controller's pitch-allocation direction at this trim point (§6).
+    // The controller's pitch-allocation direction at this trim point (§6): nu from G2 at the
+    // trim deflections themselves. Where the control derivatives depend on the deflections
+    // (tables, §4.6), delta = s nu(delta) + [da, 0, dr, 0…] is a fixed point, found by
+    // iteration (inside a δh segment it converges in one or two passes; a fixed point on a
+    // breakpoint keeps the last pass, which changes only the allocation ratio, never the
+    // equilibrium the residual checks).
     let af = &plant.airframe;
     let air = super::atmosphere::air(req.altitude_m);
     let qs = 0.5 * air.density_kg_m3 * vt * vt * af.s;
-    let cd = super::aero::control_derivatives(alpha);
-    let g2 = effectiveness::g2(af, alpha, qs, thrust, &cd);
-    let nu = effectiveness::allocate(
-        &g2,
-        effectiveness::surface_weight(alpha),
-        &Vector3::new(0.0, 1.0, 0.0),
-    )?;
-    for i in 0..N_ACT {
-        x.delta[i] = s * nu[i];
+    let tr = super::aero::Trig::new(alpha, 0.0);
+    let passes = if af.aero.derivatives_depend_on_deflections() {
+        MAX_ALLOCATION_PASSES
+    } else {
+        1
+    };
+    let mut delta = [0.0; N_ACT];
+    delta[0] = da;
+    delta[2] = dr;
+    for _ in 0..passes {
+        let cd = af
+            .aerodynamics(&tr, vt, 0.0, 0.0, 0.0, [delta[0], delta[1], delta[2]])
+            .control;
+        let g2 = effectiveness::g2(af, alpha, qs, thrust, &cd);
+        let nu = effectiveness::allocate(
+            &g2,
+            effectiveness::surface_weight(alpha),
+            &Vector3::new(0.0, 1.0, 0.0),
+        )?;
+        let mut next = [0.0; N_ACT];
+        for i in 0..N_ACT {
+            next[i] = s * nu[i];
+        }
+        next[0] += da;
+        next[2] += dr;
+        let change = next
+            .iter()
+            .zip(&delta)
+            .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        delta = next;
+        if change <= 1e-15 {
+            break;
+        }
     }
-    x.delta[0] += da;
-    x.delta[2] += dr;
+    x.delta = delta;
     let u = PlantInput {
         u_c: x.delta,
         thrust_n: thrust,

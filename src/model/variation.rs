@@ -16,11 +16,14 @@
 //!   coefficients (§4) are taken about the actual CG, i.e. the aerodynamic moment reference
 //!   travels with the CG; the offset therefore acts on the thrust-vectoring moments (`M_T`, `N_T`
 //!   of §2.3 and the TV columns of G2), which dominate above the 50–55° surface blend-out of the
-//!   Herbst manoeuvre (§8.2).
+//!   Herbst manoeuvre (§8.2). A table airframe's coefficients are about the data's reference
+//!   centre (§4.6), so there the offset also moves the CG in the build-up's transfer terms:
+//!   `x_cg_frac` becomes `x_cg_frac − cg_x_offset_m / c̄` (forward is a smaller fraction).
 //! * `bandwidth_scale.<act>` and `rate_limit_scale.<act>` multiply the actuator bandwidth `w_a`
 //!   and rate limit `R` of Table 1 (§1). The magnitude limits are not varied: they are mechanical
 //!   stops the command filter (29) is designed around.
 
+use super::aerodynamics::AeroModel;
 use super::airframe::{Airframe, N_ACT};
 use crate::config::{ConfigError, Validator};
 use serde::{Deserialize, Serialize};
@@ -170,6 +173,12 @@ impl AirframeVariation {
             act.bandwidth_rad_s *= bw[i];
             act.rate_limit_deg_s *= rl[i];
         }
-        Airframe::from_spec(&format!("{file} (plant variation)"), spec)
+        // The aerodynamic model is the nominal's (tables are shared, not re-read); for tables
+        // the CG shift also moves the moment reference transfer dx = x_cg_ref − x_cg (§4.6).
+        let mut aero = nominal.aero.clone();
+        if let AeroModel::Tables(t) = &mut aero {
+            t.x_cg_frac -= self.cg_x_offset_m / nominal.cbar;
+        }
+        Airframe::with_aero(&format!("{file} (plant variation)"), spec, aero)
     }
 }

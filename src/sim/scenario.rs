@@ -143,9 +143,11 @@ pub struct ScenarioSpec {
     pub description: String,
     pub duration_s: f64,
     pub step_s: f64,
-    /// Airframe file (relative paths are relative to the scenario file); default built-in.
+    /// The airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a
+    /// directory of tables (relative paths are relative to the scenario file); default the
+    /// built-in surrogate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub airframe: Option<PathBuf>,
+    pub airframe: Option<String>,
     pub initial: InitialSpec,
     #[serde(default)]
     pub uncertainty: Uncertainty,
@@ -432,13 +434,20 @@ impl Scenario {
         })?;
         let airframe = match &spec.airframe {
             None => Airframe::builtin(),
-            Some(p) => {
-                let p = match dir {
-                    Some(d) if p.is_relative() => d.join(p),
-                    _ => p.clone(),
-                };
-                Airframe::from_file(&p)?
-            }
+            Some(name) => Airframe::load(name, dir).map_err(|e| match e {
+                ConfigError::Invalid {
+                    field,
+                    value,
+                    reason,
+                    ..
+                } if field == "airframe" => ConfigError::Invalid {
+                    file: file.to_string(),
+                    field,
+                    value,
+                    reason,
+                },
+                other => other,
+            })?,
         };
         validate(file, &spec, &airframe)?;
         let resolved_toml = toml::to_string(&spec).unwrap_or_default();

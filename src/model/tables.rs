@@ -1,0 +1,805 @@
+//! Table-driven aerodynamics (MODEL.md §4.6): the coefficient build-up of the NASA TP-1538 F-16
+//! data set, from gridded tables loaded and validated at start-up.
+//!
+//! The built-in set `f16-tp1538` (41 CSV files, provenance in `data/f16-tp1538/README.md`) is
+//! embedded in the binary; the same file format is read from a directory or from an airframe
+//! TOML that lists its table files, so a user can fly their own data.
+//!
+//! Build-up (MODEL.md §4.6, the data README's specification; α, β, deflections in degrees,
+//! rates in rad/s, `dx = x_cg_ref − x_cg` in fractions of c̄):
+//!
+//! ```text
+//! cx = Cx(α,β,δh) + c̄/(2V) Cxq(α) q
+//! cz = Cz(α,β,δh) + c̄/(2V) Czq(α) q
+//! cy = Cy(α,β) + ΔCy_da δa/20 + ΔCy_dr δr/30 + b/(2V) (Cyr r + Cyp p)
+//! cl = Cl(α,β,δh) + ΔCl_da δa/20 + ΔCl_dr δr/30 + b/(2V) (Clr r + Clp p) + ΔClβ(α) β
+//! cm = Cm(α,β,δh) η(δh) + cz dx + c̄/(2V) Cmq(α) q + ΔCm(α)
+//! cn = Cn(α,β,δh) + ΔCn_da δa/20 + ΔCn_dr δr/30 + b/(2V) (Cnr r + Cnp p) + ΔCnβ(α) β − cy dx c̄/b
+//! ```
+//!
+//! with `ΔC_da = C_da_20(α,β) − C(α,β,δh=0)` (for `cy` the base is `Cy(α,β)`), likewise for the
+//! rudder at 30°. The measurement deflection is read from the file name (`cl_da_20` → 20°), so a
+//! data set measured at another deflection needs no code change.
+//!
+//! The control derivatives (per rad) are the derivatives of this interpolant with respect to the
+//! deflections at the given deflections — exact inside a δh segment, one-sided at a δh
+//! breakpoint (the segment above; [`super::table`]) — including the CG transfer terms
+//! (`∂cm/∂δh` contains `∂cz/∂δh · dx`, `∂cn/∂δa` contains `−∂cy/∂δa · dx c̄/b`).
+
+pub use super::table::TableError;
+use super::table::{parse_table1, parse_table2, Axis, Exit, Located, Stack, Table1, Table2};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Name of the built-in table set.
+pub const BUILTIN_TABLES: &str = "f16-tp1538";
+
+/// The built-in set: (table name, CSV text).
+pub const BUILTIN_TABLE_FILES: [(&str, &str); 41] = {
+    macro_rules! t {
+        ($($n:literal),* $(,)?) => {
+            [$(($n, include_str!(concat!("data/f16-tp1538/", $n, ".csv")))),*]
+        };
+    }
+    t!(
+        "cx_dh_n25",
+        "cx_dh_n10",
+        "cx_dh_0",
+        "cx_dh_p10",
+        "cx_dh_p25",
+        "cz_dh_n25",
+        "cz_dh_n10",
+        "cz_dh_0",
+        "cz_dh_p10",
+        "cz_dh_p25",
+        "cm_dh_n25",
+        "cm_dh_n10",
+        "cm_dh_0",
+        "cm_dh_p10",
+        "cm_dh_p25",
+        "cl_dh_n25",
+        "cl_dh_0",
+        "cl_dh_p25",
+        "cn_dh_n25",
+        "cn_dh_0",
+        "cn_dh_p25",
+        "cy",
+        "cy_da_20",
+        "cl_da_20",
+        "cn_da_20",
+        "cy_dr_30",
+        "cl_dr_30",
+        "cn_dr_30",
+        "cx_q",
+        "cz_q",
+        "cm_q",
+        "cy_p",
+        "cy_r",
+        "cl_p",
+        "cl_r",
+        "cn_p",
+        "cn_r",
+        "delta_cm",
+        "delta_cl_beta",
+        "delta_cn_beta",
+        "eta_delta_h",
+    )
+};
+
+/// The build-up terms a scenario or campaign may scale and offset (`[aero.scale]`,
+/// `[aero.offset]`), one per table family, in this order.
+pub const TERMS: [&str; 25] = [
+    "cx",
+    "cz",
+    "cm",
+    "cl",
+    "cn",
+    "cy",
+    "cy_da",
+    "cl_da",
+    "cn_da",
+    "cy_dr",
+    "cl_dr",
+    "cn_dr",
+    "cx_q",
+    "cz_q",
+    "cm_q",
+    "cy_p",
+    "cy_r",
+    "cl_p",
+    "cl_r",
+    "cn_p",
+    "cn_r",
+    "delta_cm",
+    "delta_cl_beta",
+    "delta_cn_beta",
+    "eta_delta_h",
+];
+/// Number of build-up terms.
+pub const N_TERMS: usize = TERMS.len();
+
+mod term {
+    pub const CX: usize = 0;
+    pub const CZ: usize = 1;
+    pub const CM: usize = 2;
+    pub const CL: usize = 3;
+    pub const CN: usize = 4;
+    pub const CY: usize = 5;
+    /// First of the six increments cy_da … cn_dr (in [`super::INCREMENTS`] order).
+    pub const CY_DA: usize = 6;
+    /// First of the nine damping terms cx_q … cn_r (in [`super::DAMPING`] order).
+    pub const DAMPING: usize = 12;
+    pub const DELTA_CM: usize = 21;
+    pub const DELTA_CLB: usize = 22;
+    pub const DELTA_CNB: usize = 23;
+    pub const ETA: usize = 24;
+}
+
+const DAMPING: [&str; 9] = [
+    "cx_q", "cz_q", "cm_q", "cy_p", "cy_r", "cl_p", "cl_r", "cn_p", "cn_r",
+];
+const EXTRAS: [&str; 3] = ["delta_cm", "delta_cl_beta", "delta_cn_beta"];
+const STACKS: [&str; 5] = ["cx", "cz", "cm", "cl", "cn"];
+const INCREMENTS: [&str; 6] = ["cy_da", "cl_da", "cn_da", "cy_dr", "cl_dr", "cn_dr"];
+
+/// Axis names a table must use (guards against transposed or mislabelled files).
+const ALPHA: &str = "alpha_deg";
+const BETA: &str = "beta_deg";
+const DH: &str = "dh_deg";
+
+/// Most distinct breakpoint sets per variable in one table set.
+const MAX_AXES: usize = 8;
+
+/// Scale and offset per build-up term: the term's value `v` becomes `scale · v + offset`
+/// (its δh slope `scale · dv/dδh`). Identity by default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TermAdjust {
+    pub scale: [f64; N_TERMS],
+    pub offset: [f64; N_TERMS],
+}
+
+impl Default for TermAdjust {
+    fn default() -> Self {
+        Self {
+            scale: [1.0; N_TERMS],
+            offset: [0.0; N_TERMS],
+        }
+    }
+}
+
+impl TermAdjust {
+    /// `true` for the identity.
+    pub fn is_identity(&self) -> bool {
+        *self == Self::default()
+    }
+
+    #[inline]
+    fn v(&self, k: usize, v: f64) -> f64 {
+        self.scale[k] * v + self.offset[k]
+    }
+}
+
+/// A table with the index of its interned axes (see [`TableSet`]).
+#[derive(Debug, Clone, PartialEq)]
+struct Ref1 {
+    t: Table1,
+    a: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct Ref2 {
+    t: Table2,
+    a: usize,
+    b: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct RefStack {
+    s: Stack,
+    d: usize,
+    a: usize,
+    b: usize,
+}
+
+/// An increment table measured at a deflection (`cl_da_20`: Cl with 20° of aileron).
+#[derive(Debug, Clone, PartialEq)]
+struct Increment {
+    t: Ref2,
+    at_deg: f64,
+}
+
+/// Which axes a lookup left (bit set = clamped at that edge).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct GridExit(pub u8);
+
+impl GridExit {
+    pub const ALPHA_LOW: u8 = 1;
+    pub const ALPHA_HIGH: u8 = 2;
+    pub const BETA_LOW: u8 = 4;
+    pub const BETA_HIGH: u8 = 8;
+    pub const DH_LOW: u8 = 16;
+    pub const DH_HIGH: u8 = 32;
+
+    /// Inside every table.
+    pub fn inside(self) -> bool {
+        self.0 == 0
+    }
+
+    fn record(&mut self, e: Exit, low: u8, high: u8) {
+        match e {
+            Exit::Inside => {}
+            Exit::Below => self.0 |= low,
+            Exit::Above => self.0 |= high,
+        }
+    }
+
+    /// Human-readable list of the edges left (`alpha above the last breakpoint, …`).
+    pub fn describe(self) -> String {
+        let mut parts = Vec::new();
+        for (bit, text) in [
+            (Self::ALPHA_LOW, "alpha below the first breakpoint"),
+            (Self::ALPHA_HIGH, "alpha above the last breakpoint"),
+            (Self::BETA_LOW, "beta below the first breakpoint"),
+            (Self::BETA_HIGH, "beta above the last breakpoint"),
+            (Self::DH_LOW, "dh below the first breakpoint"),
+            (Self::DH_HIGH, "dh above the last breakpoint"),
+        ] {
+            if self.0 & bit != 0 {
+                parts.push(text);
+            }
+        }
+        if parts.is_empty() {
+            String::from("inside the tables")
+        } else {
+            parts.join(", ")
+        }
+    }
+}
+
+/// The loaded, validated tables of one data set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableSet {
+    /// Where the tables came from (`built-in f16-tp1538`, a directory, a TOML).
+    pub source: String,
+    /// SHA-256 (hex) over the table names and texts, sorted by name: changes when any value does.
+    pub digest: String,
+    alpha_axes: Vec<Axis>,
+    beta_axes: Vec<Axis>,
+    dh_axes: Vec<Axis>,
+    stacks: [RefStack; 5],
+    /// `Cl(α,β,δh=0)` and `Cn(α,β,δh=0)`: bases of the aileron and rudder increments.
+    cl0: Ref2,
+    cn0: Ref2,
+    cy: Ref2,
+    increments: [Increment; 6],
+    damping: [Ref1; 9],
+    extras: [Ref1; 3],
+    eta: Ref1,
+}
+
+/// One table's source text.
+#[derive(Debug, Clone)]
+pub struct TableFile {
+    /// Table name (file stem), e.g. `cm_dh_n25`.
+    pub name: String,
+    /// File as named in errors.
+    pub file: String,
+    pub text: String,
+}
+
+fn intern(list: &mut Vec<Axis>, axis: &Axis, file: &str) -> Result<usize, TableError> {
+    if let Some(i) = list.iter().position(|a| a == axis) {
+        return Ok(i);
+    }
+    if list.len() == MAX_AXES {
+        return Err(TableError::table(
+            file,
+            format!(
+                "more than {MAX_AXES} distinct breakpoint sets for `{}` in one table set",
+                axis.name
+            ),
+        ));
+    }
+    list.push(axis.clone());
+    Ok(list.len() - 1)
+}
+
+/// Parse a δh (or deflection) value written in a table name: `n25` → −25, `p10` → 10, `0`, `20`.
+fn name_value(s: &str) -> Option<f64> {
+    let (sign, digits) = match s.as_bytes().first()? {
+        b'n' => (-1.0, &s[1..]),
+        b'p' => (1.0, &s[1..]),
+        _ => (1.0, s),
+    };
+    if digits.is_empty() || !digits.bytes().all(|c| c.is_ascii_digit() || c == b'.') {
+        return None;
+    }
+    let v: f64 = digits.parse().ok()?;
+    v.is_finite().then_some(sign * v)
+}
+
+/// What a table name means.
+enum Kind {
+    /// Layer of stack `k` at δh.
+    Layer(usize, f64),
+    Cy,
+    /// Increment `k` (in [`INCREMENTS`] order) measured at a deflection.
+    Increment(usize, f64),
+    Damping(usize),
+    Extra(usize),
+    Eta,
+}
+
+fn classify(name: &str) -> Option<Kind> {
+    if name == "cy" {
+        return Some(Kind::Cy);
+    }
+    if name == "eta_delta_h" {
+        return Some(Kind::Eta);
+    }
+    if let Some(k) = DAMPING.iter().position(|n| *n == name) {
+        return Some(Kind::Damping(k));
+    }
+    if let Some(k) = EXTRAS.iter().position(|n| *n == name) {
+        return Some(Kind::Extra(k));
+    }
+    for (k, s) in STACKS.iter().enumerate() {
+        if let Some(rest) = name.strip_prefix(s).and_then(|r| r.strip_prefix("_dh_")) {
+            return name_value(rest).map(|v| Kind::Layer(k, v));
+        }
+    }
+    for (k, s) in INCREMENTS.iter().enumerate() {
+        if let Some(rest) = name.strip_prefix(s).and_then(|r| r.strip_prefix('_')) {
+            return name_value(rest)
+                .filter(|v| *v > 0.0)
+                .map(|v| Kind::Increment(k, v));
+        }
+    }
+    None
+}
+
+/// The table names this build-up understands, for error messages.
+pub fn known_names() -> String {
+    String::from(
+        "cx_dh_<dh>, cz_dh_<dh>, cm_dh_<dh>, cl_dh_<dh>, cn_dh_<dh> (dh written n25, n10, 0, p10, \
+         p25, …), cy, cy_da_<deg>, cl_da_<deg>, cn_da_<deg>, cy_dr_<deg>, cl_dr_<deg>, \
+         cn_dr_<deg>, cx_q, cz_q, cm_q, cy_p, cy_r, cl_p, cl_r, cn_p, cn_r, delta_cm, \
+         delta_cl_beta, delta_cn_beta, eta_delta_h",
+    )
+}
+
+fn check_axes2(f: &TableFile, t: &Table2) -> Result<(), TableError> {
+    if t.rows.name != ALPHA || t.cols.name != BETA {
+        return Err(TableError::Cell {
+            file: f.file.clone(),
+            row: 1,
+            column: 1,
+            message: format!(
+                "table `{}` must be tabulated as `{ALPHA}\\{BETA}` (rows alpha, columns beta), \
+                 found `{}\\{}`",
+                f.name, t.rows.name, t.cols.name
+            ),
+        });
+    }
+    Ok(())
+}
+
+fn check_axis1(f: &TableFile, t: &Table1, want: &str) -> Result<(), TableError> {
+    if t.axis.name != want {
+        return Err(TableError::Cell {
+            file: f.file.clone(),
+            row: 1,
+            column: 1,
+            message: format!(
+                "table `{}` must be tabulated against `{want}`, found `{}`",
+                f.name, t.axis.name
+            ),
+        });
+    }
+    Ok(())
+}
+
+impl TableSet {
+    /// The built-in TP-1538 set.
+    pub fn builtin() -> Result<Self, TableError> {
+        Self::from_files(
+            &format!("built-in {BUILTIN_TABLES}"),
+            BUILTIN_TABLE_FILES
+                .iter()
+                .map(|(n, t)| TableFile {
+                    name: (*n).to_string(),
+                    file: format!("<built-in {BUILTIN_TABLES}>/{n}.csv"),
+                    text: (*t).to_string(),
+                })
+                .collect(),
+        )
+    }
+
+    /// The table files of a directory: every `*.csv` in it (other files are ignored).
+    pub fn read_dir(dir: &Path) -> Result<Vec<TableFile>, TableError> {
+        let d = dir.display().to_string();
+        let rd = std::fs::read_dir(dir).map_err(|e| TableError::Io {
+            file: d.clone(),
+            message: e.to_string(),
+        })?;
+        let mut files = Vec::new();
+        for entry in rd {
+            let entry = entry.map_err(|e| TableError::Io {
+                file: d.clone(),
+                message: e.to_string(),
+            })?;
+            let path = entry.path();
+            if path.extension().and_then(|e| e.to_str()) != Some("csv") {
+                continue;
+            }
+            let Some(name) = path.file_stem().and_then(|s| s.to_str()) else {
+                continue;
+            };
+            files.push(Self::read_file(name, &path)?);
+        }
+        files.sort_by(|a, b| a.name.cmp(&b.name));
+        Ok(files)
+    }
+
+    /// One table file read from disk under the name `name`.
+    pub fn read_file(name: &str, path: &Path) -> Result<TableFile, TableError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| TableError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(TableFile {
+            name: name.to_string(),
+            file,
+            text,
+        })
+    }
+
+    /// Build and validate a set from its files (`source` names the set in errors): every name
+    /// known, every required table present exactly once, grids consistent.
+    pub fn from_files(source: &str, mut files: Vec<TableFile>) -> Result<Self, TableError> {
+        files.sort_by(|a, b| a.name.cmp(&b.name));
+        let mut h = Sha256::new();
+        for f in &files {
+            h.update((f.name.len() as u64).to_le_bytes());
+            h.update(f.name.as_bytes());
+            h.update((f.text.len() as u64).to_le_bytes());
+            h.update(f.text.as_bytes());
+        }
+        let digest = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+
+        let mut alpha_axes = Vec::new();
+        let mut beta_axes = Vec::new();
+        let mut dh_axes = Vec::new();
+        let mut layers: [BTreeMap<u64, (f64, TableFile, Table2)>; 5] = Default::default();
+        let mut cy = None;
+        let mut increments: [Option<(f64, TableFile, Table2)>; 6] = Default::default();
+        let mut damping: [Option<(TableFile, Table1)>; 9] = Default::default();
+        let mut extras: [Option<(TableFile, Table1)>; 3] = Default::default();
+        let mut eta = None;
+        let dup = |f: &TableFile, what: &str| {
+            TableError::table(
+                &f.file,
+                format!("table `{}` duplicates another {what} of this set", f.name),
+            )
+        };
+        for f in files {
+            let kind = classify(&f.name).ok_or_else(|| {
+                TableError::table(
+                    &f.file,
+                    format!(
+                        "unknown table name `{}`; the build-up reads {}",
+                        f.name,
+                        known_names()
+                    ),
+                )
+            })?;
+            match kind {
+                Kind::Layer(k, dh) => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    let key = dh.to_bits();
+                    if layers[k].values().any(|(v, _, _)| *v == dh) {
+                        return Err(dup(&f, &format!("{}_dh layer at {dh}°", STACKS[k])));
+                    }
+                    layers[k].insert(key, (dh, f, t));
+                }
+                Kind::Cy => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    cy = Some((f, t));
+                }
+                Kind::Increment(k, at) => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    if increments[k].is_some() {
+                        return Err(dup(&f, &format!("{} table", INCREMENTS[k])));
+                    }
+                    increments[k] = Some((at, f, t));
+                }
+                Kind::Damping(k) => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, ALPHA)?;
+                    damping[k] = Some((f, t));
+                }
+                Kind::Extra(k) => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, ALPHA)?;
+                    extras[k] = Some((f, t));
+                }
+                Kind::Eta => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, DH)?;
+                    eta = Some((f, t));
+                }
+            }
+        }
+        let missing = |what: String| {
+            TableError::table(
+                source,
+                format!(
+                    "missing table {what} (the build-up reads {})",
+                    known_names()
+                ),
+            )
+        };
+        fn r2(
+            axes: (&mut Vec<Axis>, &mut Vec<Axis>),
+            f: &TableFile,
+            t: Table2,
+        ) -> Result<Ref2, TableError> {
+            let a = intern(axes.0, &t.rows, &f.file)?;
+            let b = intern(axes.1, &t.cols, &f.file)?;
+            Ok(Ref2 { t, a, b })
+        }
+        let mut stacks = Vec::with_capacity(5);
+        let mut bases = Vec::with_capacity(2);
+        for (k, l) in layers.into_iter().enumerate() {
+            if l.len() < 2 {
+                return Err(missing(format!(
+                    "layers `{}_dh_<dh>`: {} found, at least 2 are needed",
+                    STACKS[k],
+                    l.len()
+                )));
+            }
+            let first_file = l
+                .values()
+                .next()
+                .map(|(_, f, _)| f.file.clone())
+                .unwrap_or_default();
+            let mut pts = Vec::new();
+            let mut tabs = Vec::new();
+            let mut files = Vec::new();
+            let mut sorted: Vec<_> = l.into_values().collect();
+            sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for (dh, f, t) in sorted {
+                pts.push(dh);
+                if let Some(prev) = tabs.first() {
+                    let prev: &Table2 = prev;
+                    if prev.rows != t.rows || prev.cols != t.cols {
+                        return Err(TableError::table(
+                            &f.file,
+                            format!(
+                                "table `{}` must have the same alpha and beta breakpoints as the \
+                                 other `{}_dh` layers",
+                                f.name, STACKS[k]
+                            ),
+                        ));
+                    }
+                }
+                if (k == 3 || k == 4) && dh == 0.0 {
+                    bases.push(r2((&mut alpha_axes, &mut beta_axes), &f, t.clone())?);
+                }
+                files.push(f);
+                tabs.push(t);
+            }
+            let axis = Axis::from_points(DH, pts)
+                .map_err(|e| TableError::table(&first_file, e.to_string()))?;
+            let d = intern(&mut dh_axes, &axis, &first_file)?;
+            let a = intern(&mut alpha_axes, &tabs[0].rows, &first_file)?;
+            let b = intern(&mut beta_axes, &tabs[0].cols, &first_file)?;
+            let s = Stack::new(axis, tabs)
+                .map_err(|e| TableError::table(&first_file, e.to_string()))?;
+            stacks.push(RefStack { s, d, a, b });
+        }
+        if bases.len() != 2 {
+            return Err(missing(String::from(
+                "`cl_dh_0` or `cn_dh_0`: the aileron and rudder increments are differences with \
+                 the δh = 0 layer of Cl and Cn",
+            )));
+        }
+        let (cyf, cyt) = cy.ok_or_else(|| missing(String::from("`cy`")))?;
+        let cy = r2((&mut alpha_axes, &mut beta_axes), &cyf, cyt)?;
+        let mut incs = Vec::with_capacity(6);
+        for (k, i) in increments.into_iter().enumerate() {
+            let (at, f, t) =
+                i.ok_or_else(|| missing(format!("`{}_<deflection deg>`", INCREMENTS[k])))?;
+            incs.push(Increment {
+                t: r2((&mut alpha_axes, &mut beta_axes), &f, t)?,
+                at_deg: at,
+            });
+        }
+        let one = |name: &str, v: Option<(TableFile, Table1)>, axes: &mut Vec<Axis>| {
+            let (f, t) = v.ok_or_else(|| missing(format!("`{name}`")))?;
+            let a = intern(axes, &t.axis, &f.file)?;
+            Ok::<_, TableError>(Ref1 { t, a })
+        };
+        let mut damp = Vec::with_capacity(9);
+        for (k, d) in damping.into_iter().enumerate() {
+            damp.push(one(DAMPING[k], d, &mut alpha_axes)?);
+        }
+        let mut ext = Vec::with_capacity(3);
+        for (k, d) in extras.into_iter().enumerate() {
+            ext.push(one(EXTRAS[k], d, &mut alpha_axes)?);
+        }
+        let eta = one("eta_delta_h", eta, &mut dh_axes)?;
+        fn into<T, const N: usize>(source: &str, v: Vec<T>) -> Result<[T; N], TableError> {
+            v.try_into()
+                .map_err(|_| TableError::table(source, "internal: wrong table count"))
+        }
+        let [cl0, cn0]: [Ref2; 2] = into(source, bases)?;
+        Ok(Self {
+            source: source.to_string(),
+            digest,
+            alpha_axes,
+            beta_axes,
+            dh_axes,
+            stacks: into(source, stacks)?,
+            cl0,
+            cn0,
+            cy,
+            increments: into(source, incs)?,
+            damping: into(source, damp)?,
+            extras: into(source, ext)?,
+            eta,
+        })
+    }
+
+    /// The breakpoint ranges of the grid: `(alpha, beta, dh)`, each the intersection over the
+    /// tables (the region where no lookup clamps).
+    pub fn ranges(&self) -> [(f64, f64); 3] {
+        let r = |axes: &[Axis]| {
+            axes.iter()
+                .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), a| {
+                    let (l, h) = a.range();
+                    (lo.max(l), hi.min(h))
+                })
+        };
+        [r(&self.alpha_axes), r(&self.beta_axes), r(&self.dh_axes)]
+    }
+}
+
+/// Everything the build-up needs at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableInput {
+    pub alpha_rad: f64,
+    pub beta_rad: f64,
+    /// Body rates [rad/s].
+    pub p: f64,
+    pub q: f64,
+    pub r: f64,
+    pub vt: f64,
+    /// Surface deflections `[da, de, dr]` [rad].
+    pub surfaces: [f64; 3],
+    /// Span and chord [m].
+    pub b: f64,
+    pub cbar: f64,
+    /// `x_cg_ref − x_cg` [fraction of c̄].
+    pub dx: f64,
+}
+
+/// The build-up at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableEval {
+    /// `[cx, cy, cz, cl, cm, cn]` at the deflections.
+    pub coeffs: [f64; 6],
+    /// `∂[cx, cy, cz, cl, cm, cn]/∂[da, de, dr]` [1/rad], row per coefficient.
+    pub d_surfaces: [[f64; 3]; 6],
+    pub exit: GridExit,
+}
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+impl TableSet {
+    /// Evaluate the build-up (module documentation) with the term adjustments `adj`.
+    /// Allocation-free: every distinct axis is located once.
+    pub fn evaluate(&self, x: &TableInput, adj: &TermAdjust) -> TableEval {
+        let alpha = x.alpha_rad / DEG;
+        let beta = x.beta_rad / DEG;
+        let [da, dh, dr] = [
+            x.surfaces[0] / DEG,
+            x.surfaces[1] / DEG,
+            x.surfaces[2] / DEG,
+        ];
+        let mut exit = GridExit::default();
+        let mut la = [Located {
+            lo: 0,
+            frac: 0.0,
+            inv_width: 0.0,
+            exit: Exit::Inside,
+        }; MAX_AXES];
+        let mut lb = la;
+        let mut ld = la;
+        for (i, a) in self.alpha_axes.iter().enumerate() {
+            la[i] = a.locate(alpha);
+            exit.record(la[i].exit, GridExit::ALPHA_LOW, GridExit::ALPHA_HIGH);
+        }
+        for (i, a) in self.beta_axes.iter().enumerate() {
+            lb[i] = a.locate(beta);
+            exit.record(lb[i].exit, GridExit::BETA_LOW, GridExit::BETA_HIGH);
+        }
+        for (i, a) in self.dh_axes.iter().enumerate() {
+            ld[i] = a.locate(dh);
+            exit.record(ld[i].exit, GridExit::DH_LOW, GridExit::DH_HIGH);
+        }
+        let t2 = |r: &Ref2| r.t.at(&la[r.a], &lb[r.b]);
+        let t1a = |r: &Ref1| r.t.at(&la[r.a]);
+        // Stacks: value and slope per degree of δh, adjusted.
+        let st = |k: usize| {
+            let s = &self.stacks[k];
+            let (v, dv) = s.s.at(&ld[s.d], &la[s.a], &lb[s.b]);
+            (adj.v(k, v), adj.scale[k] * dv)
+        };
+        let (cx_s, dcx) = st(term::CX);
+        let (cz_s, dcz) = st(term::CZ);
+        let (cm_s, dcm) = st(term::CM);
+        let (cl_s, dcl) = st(term::CL);
+        let (cn_s, dcn) = st(term::CN);
+        let cl0 = adj.v(term::CL, t2(&self.cl0));
+        let cn0 = adj.v(term::CN, t2(&self.cn0));
+        let cy_s = adj.v(term::CY, t2(&self.cy));
+        // Increments per degree of deflection: ΔC / (measured deflection).
+        let inc = |k: usize, base: f64| {
+            let i = &self.increments[k];
+            adj.v(term::CY_DA + k, t2(&i.t) - base) / i.at_deg
+        };
+        let cy_da = inc(0, cy_s);
+        let cl_da = inc(1, cl0);
+        let cn_da = inc(2, cn0);
+        let cy_dr = inc(3, cy_s);
+        let cl_dr = inc(4, cl0);
+        let cn_dr = inc(5, cn0);
+        let mut d = [0.0; 9];
+        for (k, r) in self.damping.iter().enumerate() {
+            d[k] = adj.v(term::DAMPING + k, t1a(r));
+        }
+        let [cxq, czq, cmq, cyp, cyr, clp, clr, cnp, cnr] = d;
+        let dcm0 = adj.v(term::DELTA_CM, t1a(&self.extras[0]));
+        let dclb = adj.v(term::DELTA_CLB, t1a(&self.extras[1]));
+        let dcnb = adj.v(term::DELTA_CNB, t1a(&self.extras[2]));
+        let le = &ld[self.eta.a];
+        let eta = adj.v(term::ETA, self.eta.t.at(le));
+        let deta = adj.scale[term::ETA] * self.eta.t.slope(le);
+
+        let c2v = x.cbar / (2.0 * x.vt);
+        let b2v = x.b / (2.0 * x.vt);
+        let cn_arm = x.dx * x.cbar / x.b;
+        let cx = cx_s + c2v * cxq * x.q;
+        let cz = cz_s + c2v * czq * x.q;
+        let cy = cy_s + cy_da * da + cy_dr * dr + b2v * (cyr * x.r + cyp * x.p);
+        let cl = cl_s + cl_da * da + cl_dr * dr + b2v * (clr * x.r + clp * x.p) + dclb * beta;
+        let cm = cm_s * eta + cz * x.dx + c2v * cmq * x.q + dcm0;
+        let cn = cn_s + cn_da * da + cn_dr * dr + b2v * (cnr * x.r + cnp * x.p) + dcnb * beta
+            - cy * cn_arm;
+        // Derivatives per degree, then per radian.
+        let r = 1.0 / DEG;
+        let cm_dh = dcm * eta + cm_s * deta + dcz * x.dx;
+        TableEval {
+            coeffs: [cx, cy, cz, cl, cm, cn],
+            d_surfaces: [
+                [0.0, dcx * r, 0.0],
+                [cy_da * r, 0.0, cy_dr * r],
+                [0.0, dcz * r, 0.0],
+                [cl_da * r, dcl * r, cl_dr * r],
+                [0.0, cm_dh * r, 0.0],
+                [
+                    (cn_da - cy_da * cn_arm) * r,
+                    dcn * r,
+                    (cn_dr - cy_dr * cn_arm) * r,
+                ],
+            ],
+            exit,
+        }
+    }
+}
