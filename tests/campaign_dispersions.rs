@@ -175,7 +175,7 @@ fn a_thrust_scale_on_a_trim_only_profile_is_refused_never_silently_ignored() {
     }
     // A profile with a numeric knot takes the scale, and the schedule shows it.
     let scaled = Scenario::load("herbst-case1", &["thrust.scale=1.1".to_string()]).unwrap();
-    let nominal = Scenario::load("herbst-case1", &[]).unwrap();
+    let nominal = flightbench::sim::scenario::Scenario::load("herbst-case1", &[]).unwrap();
     let peak = |s: &Scenario| {
         s.build()
             .unwrap()
@@ -248,6 +248,15 @@ fn every_dispersion_target_reaches_the_built_plant_alone() {
     };
     let before = reading(&built0);
     for (k, t) in all.iter().enumerate() {
+        if t.is_table_term() {
+            // The nightly base flies the surrogate, which has no tables: refused with the
+            // reason (the F-16 test below sets every table term).
+            let mut spec = nominal.spec.clone();
+            t.apply(&mut spec, 1.1).unwrap();
+            let e = nominal.with_spec(spec).unwrap_err().to_string();
+            assert!(e.contains("analytic surrogate"), "{t}: {e}");
+            continue;
+        }
         let v = match t {
             Target::Uncertainty(Coefficient::Cx) => -0.012,
             Target::Uncertainty(_) => -0.007,
@@ -265,6 +274,7 @@ fn every_dispersion_target_reaches_the_built_plant_alone() {
             Target::CommandPeak(Channel::AlphaDeg) => 60.0,
             Target::CommandPeak(Channel::BetaDeg) => 2.0,
             Target::CommandPeak(Channel::PsDps) => 40.0,
+            Target::AeroScale(_) | Target::AeroOffset(_) => unreachable!("skipped above"),
         };
         assert_ne!(
             v, before[k],
@@ -288,6 +298,58 @@ fn every_dispersion_target_reaches_the_built_plant_alone() {
                 continue;
             }
             assert_eq!(after[j], before[j], "setting {t} moved {other}");
+        }
+    }
+}
+
+#[test]
+fn every_table_term_reaches_the_f16_plant_alone_and_not_the_controller() {
+    // On the F-16 tables each `aero.scale.<term>` / `aero.offset.<term>` target, set alone, is
+    // read back from the built plant's build-up adjustments, moves no other target's reading,
+    // and leaves the controller's model (the nominal tables) untouched (MODEL.md §4.6).
+    use flightbench::model::aerodynamics::AeroModel;
+    let nominal = flightbench::sim::scenario::Scenario::load(
+        "herbst-case1",
+        &[String::from("airframe=f16-tp1538")],
+    )
+    .unwrap();
+    let built0 = nominal.build().unwrap();
+    let all: Vec<Target> = Target::all()
+        .into_iter()
+        .filter(Target::is_table_term)
+        .collect();
+    assert_eq!(
+        all.len(),
+        50,
+        "25 build-up terms, a scale and an offset each"
+    );
+    let reading = |b: &flightbench::sim::scenario::BuiltScenario| -> Vec<f64> {
+        all.iter().map(|t| t.read_back(b, &nominal)).collect()
+    };
+    let before = reading(&built0);
+    for (k, t) in all.iter().enumerate() {
+        let v = if matches!(t, Target::AeroScale(_)) {
+            0.9
+        } else {
+            0.003
+        };
+        assert_ne!(v, before[k]);
+        let mut spec = nominal.spec.clone();
+        t.apply(&mut spec, v).unwrap();
+        let built = nominal
+            .with_spec(spec)
+            .and_then(|s| s.build())
+            .unwrap_or_else(|e| panic!("{t} = {v}: {e}"));
+        let after = reading(&built);
+        assert_eq!(after[k], v, "{t}");
+        for (j, other) in all.iter().enumerate() {
+            if j != k {
+                assert_eq!(after[j], before[j], "setting {t} moved {other}");
+            }
+        }
+        match &built.closed_loop.controller.airframe.aero {
+            AeroModel::Tables(c) => assert!(c.adjust.is_identity(), "{t} reached the controller"),
+            AeroModel::Surrogate => panic!("the controller lost the tables"),
         }
     }
 }

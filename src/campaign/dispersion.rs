@@ -14,8 +14,10 @@
 
 use super::seed::RunRng;
 use super::stats::{normal_cdf, normal_quantile, normal_sf};
+use crate::model::aerodynamics::AeroModel;
 use crate::model::airframe::{ACTUATOR_NAMES, N_ACT};
 use crate::model::plant::idx;
+use crate::model::tables::{TermAdjust, TERMS};
 use crate::sim::profile::Profile;
 use crate::sim::scenario::{BuiltScenario, Scenario, ScenarioSpec};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -69,6 +71,10 @@ pub enum Target {
     /// `commands.<channel>.peak`: the profile's largest value (Herbst alpha_max: every knot at
     /// the maximum; roll-rate bump: its peak; constant: its value).
     CommandPeak(Channel),
+    /// `aero.scale.<term>`: factor on a table build-up term (MODEL.md §4.6; table airframes).
+    AeroScale(usize),
+    /// `aero.offset.<term>`: offset added to a table build-up term.
+    AeroOffset(usize),
 }
 
 const COEFFICIENTS: [(Coefficient, &str); 6] = [
@@ -116,7 +122,14 @@ impl Target {
             Target::InitialAlphaDeg,
         ]);
         v.extend(CHANNELS.iter().map(|(c, _)| Target::CommandPeak(*c)));
+        v.extend((0..TERMS.len()).map(Target::AeroScale));
+        v.extend((0..TERMS.len()).map(Target::AeroOffset));
         v
+    }
+
+    /// Does this target vary a table build-up term (only a table airframe has them)?
+    pub fn is_table_term(&self) -> bool {
+        matches!(self, Target::AeroScale(_) | Target::AeroOffset(_))
     }
 
     /// The path: the field's location in the scenario TOML (`unsteady.a_scale[2]`), or for a
@@ -137,6 +150,10 @@ impl Target {
             Target::InitialAltitudeM => "initial.altitude_m".into(),
             Target::InitialAlphaDeg => "initial.alpha_deg".into(),
             Target::CommandPeak(c) => format!("commands.{}.peak", name_in(&CHANNELS, c)),
+            Target::AeroScale(k) => format!("aero.scale.{}", TERMS.get(*k).copied().unwrap_or("?")),
+            Target::AeroOffset(k) => {
+                format!("aero.offset.{}", TERMS.get(*k).copied().unwrap_or("?"))
+            }
         }
     }
 
@@ -191,6 +208,17 @@ impl Target {
                 };
                 set_peak(p, v)?;
             }
+            Target::AeroScale(k) | Target::AeroOffset(k) => {
+                let Some(name) = TERMS.get(*k) else {
+                    return Err(format!("no build-up term {k}"));
+                };
+                let map = if matches!(self, Target::AeroScale(_)) {
+                    &mut spec.aero.scale
+                } else {
+                    &mut spec.aero.offset
+                };
+                map.insert((*name).to_string(), v);
+            }
         }
         Ok(())
     }
@@ -243,6 +271,18 @@ impl Target {
                 Channel::BetaDeg => sched.beta_deg.value_range().1,
                 Channel::PsDps => sched.ps_dps.value_range().1,
             },
+            Target::AeroScale(k) | Target::AeroOffset(k) => {
+                let adjust = match &af.aero {
+                    AeroModel::Tables(t) => t.adjust,
+                    AeroModel::Surrogate => TermAdjust::default(),
+                };
+                let table = if matches!(self, Target::AeroScale(_)) {
+                    &adjust.scale
+                } else {
+                    &adjust.offset
+                };
+                table.get(*k).copied().unwrap_or(f64::NAN)
+            }
         }
     }
 

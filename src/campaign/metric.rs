@@ -33,12 +33,13 @@ pub enum ScalarMetric {
     MinVtMS,
     MaxVtMS,
     MaxQbarPa,
+    TimeOutsideTablesS,
     Samples,
     TFinalS,
 }
 
 /// Scalar metrics with their names, in report order.
-pub const SCALAR_METRICS: [(ScalarMetric, &str); 23] = [
+pub const SCALAR_METRICS: [(ScalarMetric, &str); 24] = [
     (ScalarMetric::RmseDeg, "rmse_deg"),
     (ScalarMetric::RmseAlphaDeg, "rmse_alpha_deg"),
     (ScalarMetric::RmseBetaDeg, "rmse_beta_deg"),
@@ -60,6 +61,7 @@ pub const SCALAR_METRICS: [(ScalarMetric, &str); 23] = [
     (ScalarMetric::MinVtMS, "min_vt_m_s"),
     (ScalarMetric::MaxVtMS, "max_vt_m_s"),
     (ScalarMetric::MaxQbarPa, "max_qbar_pa"),
+    (ScalarMetric::TimeOutsideTablesS, "time_outside_tables_s"),
     (ScalarMetric::Samples, "samples"),
     (ScalarMetric::TFinalS, "t_final_s"),
 ];
@@ -179,6 +181,7 @@ impl Metric {
                 S::MinVtMS => Some(r.min_vt_m_s),
                 S::MaxVtMS => Some(r.max_vt_m_s),
                 S::MaxQbarPa => Some(r.max_qbar_pa),
+                S::TimeOutsideTablesS => Some(r.time_outside_tables_s),
                 S::Samples => Some(r.samples as f64),
                 S::TFinalS => Some(r.t_final_s),
             },

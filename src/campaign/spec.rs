@@ -369,6 +369,10 @@ pub fn spec_hash(spec: &CampaignSpec, base: &Scenario) -> String {
             .unwrap_or_default()
             .as_bytes(),
     );
+    if let Some(d) = base.airframe.aero_digest() {
+        h.update(b"\ntables ");
+        h.update(d.as_bytes());
+    }
     h.finalize()
         .iter()
         .map(|b| format!("{b:02x}"))

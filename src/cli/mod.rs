@@ -1,6 +1,7 @@
 //! Command-line interface: clap definitions and printing only. Every computation is a library
 //! call that tests reach directly.
 
+mod aero;
 mod campaign;
 mod demo;
 mod golden;
@@ -24,6 +25,9 @@ pub struct Cli {
 pub enum Command {
     /// Trim the aircraft in straight, level flight (MODEL.md §6) and print the result.
     Trim(trim::TrimArgs),
+    /// The aerodynamic build-up at one point: the six body-axis coefficients (static +
+    /// damping) and the control derivatives (MODEL.md §4, §4.6).
+    Aero(aero::AeroArgs),
     /// Print a built-in configuration document.
     Show {
         #[command(subcommand)]
@@ -79,6 +83,7 @@ pub enum ShowWhat {
 pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         Command::Trim(args) => trim::run(&args),
+        Command::Aero(args) => aero::run(&args),
         Command::Show {
             what: ShowWhat::Airframe { name },
         } => {

@@ -54,9 +54,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
         None => run_scenario(&sc, &mut [])?,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&json_view(&result))?);
+        let mut v = json_view(&result);
+        v["airframe"] = serde_json::Value::String(sc.airframe.name.clone());
+        println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print_table(&result);
+        print_table(&result, &sc.airframe.name);
     }
     Ok(if result.is_ok() { 0 } else { 1 })
 }
@@ -123,9 +125,10 @@ fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| String::from("never"), |t| format!("{t:.3}"))
 }
 
-pub fn print_table(r: &RunResult) {
+pub fn print_table(r: &RunResult, airframe: &str) {
     let m: &MetricReport = &r.metrics;
     println!("scenario {}  status {}", r.scenario, r.status);
+    println!("  airframe {airframe}");
     println!(
         "  rmse_deg               {:>10.4}   (alpha {:.4} deg, beta {:.4} deg, ps {:.4} deg/s)",
         m.rmse_deg, m.rmse_alpha_deg, m.rmse_beta_deg, m.rmse_ps_dps
@@ -155,6 +158,12 @@ pub fn print_table(r: &RunResult) {
         "  track change {:.1} deg, max alpha {:.2} deg, Vt {:.1}–{:.1} m/s, max Qbar {:.0} Pa",
         m.track_change_deg, m.max_alpha_deg, m.min_vt_m_s, m.max_vt_m_s, m.max_qbar_pa
     );
+    if m.time_outside_tables_s > 0.0 {
+        println!(
+            "  outside the aerodynamic tables for {:.3} s (clamped at the edge; see the /log events)",
+            m.time_outside_tables_s
+        );
+    }
     println!("  actuator  mag_sat  rate_sat  episodes  longest_s  max_cmd_gap_deg");
     for (name, a) in m.actuators.entries() {
         println!(

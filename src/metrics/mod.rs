@@ -77,6 +77,8 @@ pub struct MetricSample {
     pub vt_m_s: f64,
     /// Dynamic pressure [Pa].
     pub qbar_pa: f64,
+    /// Were the plant's aerodynamic lookups clamped at a table edge (MODEL.md §4.6)?
+    pub outside_tables: bool,
 }
 
 impl MetricSample {
@@ -182,6 +184,10 @@ pub struct MetricReport {
     pub min_vt_m_s: f64,
     pub max_vt_m_s: f64,
     pub max_qbar_pa: f64,
+    /// Time the plant's aerodynamic lookups spent clamped at a table edge (§4.6): the samples
+    /// outside × h [s]. Always 0 for the surrogate.
+    #[serde(default)]
+    pub time_outside_tables_s: f64,
     /// Number of samples used (N + 1 for a complete run).
     pub samples: u64,
     /// Time of the last sample [s].
@@ -202,6 +208,8 @@ pub struct Metrics {
     saturation: [SaturationTracker; N_ACT],
     track: TrackUnwrap,
     envelope: EnvelopeExtremes,
+    /// Samples at which the aerodynamic lookups were clamped at a table edge.
+    outside_tables_samples: u64,
 }
 
 impl Metrics {
@@ -250,6 +258,7 @@ impl Metrics {
             saturation,
             track: TrackUnwrap::default(),
             envelope: EnvelopeExtremes::default(),
+            outside_tables_samples: 0,
         })
     }
 
@@ -300,6 +309,7 @@ impl Metrics {
         }
         self.track.push(s.chi_rad);
         self.envelope.push(s.alpha_rad, s.vt_m_s, s.qbar_pa);
+        self.outside_tables_samples += u64::from(s.outside_tables);
         Ok(())
     }
 
@@ -336,6 +346,7 @@ impl Metrics {
             min_vt_m_s: self.envelope.min_vt_m_s,
             max_vt_m_s: self.envelope.max_vt_m_s,
             max_qbar_pa: self.envelope.max_qbar_pa,
+            time_outside_tables_s: self.outside_tables_samples as f64 * self.step_h_s,
             samples: self.samples,
             t_final_s,
         })

@@ -78,6 +78,7 @@ pub fn metric_sample(frame: &Frame, af: &Airframe) -> MetricSample {
         chi_rad: frame.plant.chi,
         vt_m_s: x.vt,
         qbar_pa: frame.plant.qbar,
+        outside_tables: !frame.plant.aero_exit.inside(),
     }
 }
 

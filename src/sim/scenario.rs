@@ -15,7 +15,9 @@ use super::profile::Profile;
 use crate::config::{ConfigError, Validator};
 use crate::control::config::ControllerConfig;
 use crate::control::controller::{Commands, Controller};
+use crate::model::aerodynamics::AeroModel;
 use crate::model::plant::Uncertainty;
+use crate::model::tables::TermAdjust;
 use crate::model::unsteady::UnsteadyVariation;
 use crate::model::variation::AirframeVariation;
 use crate::model::{trim, Airframe, Plant, Trim, TrimError, TrimRequest};
@@ -165,6 +167,96 @@ pub struct ScenarioSpec {
     /// ([`AirframeVariation`]: mass, inertias, CG, actuators).
     #[serde(default, skip_serializing_if = "AirframeVariation::is_nominal")]
     pub plant: AirframeVariation,
+    /// The true aircraft's deviation from a table airframe's data (MODEL.md §4.6): a scale and
+    /// an offset per build-up term, applied to the plant only (the controller models the
+    /// nominal tables).
+    #[serde(default, skip_serializing_if = "AeroVariation::is_nominal")]
+    pub aero: AeroVariation,
+}
+
+/// `[aero.scale]` and `[aero.offset]`: per build-up term (`cm`, `cm_q`, `cn`, …, the names of
+/// [`crate::model::tables::TERMS`]) the true term is `scale · table + offset`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AeroVariation {
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub scale: std::collections::BTreeMap<String, f64>,
+    #[serde(skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub offset: std::collections::BTreeMap<String, f64>,
+}
+
+impl AeroVariation {
+    /// `true` when no term is varied.
+    pub fn is_nominal(&self) -> bool {
+        self.scale.is_empty() && self.offset.is_empty()
+    }
+
+    /// Names known, values in range (scale in [0, 5], |offset| ≤ 2), and only on a table
+    /// airframe.
+    pub fn validate(&self, v: &Validator<'_>, af: &Airframe) -> Result<(), ConfigError> {
+        use crate::model::tables::TERMS;
+        if self.is_nominal() {
+            return Ok(());
+        }
+        if !matches!(af.aero, AeroModel::Tables(_)) {
+            let (field, val) = self
+                .scale
+                .iter()
+                .map(|(k, x)| (format!("aero.scale.{k}"), *x))
+                .chain(
+                    self.offset
+                        .iter()
+                        .map(|(k, x)| (format!("aero.offset.{k}"), *x)),
+                )
+                .next()
+                .unwrap_or_default();
+            return Err(v.error(
+                &field,
+                val,
+                &format!(
+                    "`[aero]` varies table build-up terms (MODEL.md §4.6), but airframe `{}` \
+                     flies the analytic surrogate: set `airframe = \"f16-tp1538\"` or use \
+                     `uncertainty.*` for the surrogate",
+                    af.name
+                ),
+            ));
+        }
+        for (table, map, lo, hi) in [
+            ("scale", &self.scale, 0.0, 5.0),
+            ("offset", &self.offset, -2.0, 2.0),
+        ] {
+            for (k, x) in map {
+                let field = format!("aero.{table}.{k}");
+                if !TERMS.contains(&k.as_str()) {
+                    return Err(v.error(
+                        &field,
+                        x,
+                        &format!(
+                            "unknown build-up term `{k}`; the terms are {}",
+                            TERMS.join(", ")
+                        ),
+                    ));
+                }
+                v.in_range(&field, *x, lo, hi)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The term adjustments of the build-up.
+    pub fn adjust(&self) -> TermAdjust {
+        use crate::model::tables::TERMS;
+        let mut a = TermAdjust::default();
+        for (k, name) in TERMS.iter().enumerate() {
+            if let Some(x) = self.scale.get(*name) {
+                a.scale[k] = *x;
+            }
+            if let Some(x) = self.offset.get(*name) {
+                a.offset[k] = *x;
+            }
+        }
+        a
+    }
 }
 
 fn is_nominal_unsteady(v: &UnsteadyVariation) -> bool {
@@ -306,9 +398,14 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<
         let path = path.trim();
         let value: toml::Value = {
             let doc = format!("v = {}", value.trim());
-            let t: toml::Table = crate::config::parse_toml(file, &doc)
-                .map_err(|_| Validator::new(file).error(path, value, "value is not valid TOML"))?;
-            t.get("v").cloned().unwrap_or(toml::Value::Boolean(false))
+            match crate::config::parse_toml::<toml::Table>(file, &doc) {
+                Ok(t) => t.get("v").cloned().unwrap_or(toml::Value::Boolean(false)),
+                // A bare word (`airframe=f16-tp1538`) is a string, as a shell user means it.
+                Err(_) if is_bare_word(value.trim()) => toml::Value::String(value.trim().into()),
+                Err(_) => {
+                    return Err(Validator::new(file).error(path, value, "value is not valid TOML"))
+                }
+            }
         };
         let mut keys: Vec<&str> = path.split('.').collect();
         let Some(last) = keys.pop() else {
@@ -333,6 +430,14 @@ pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<
         cur.insert(last.to_string(), value);
     }
     Ok(())
+}
+
+/// A word that TOML would not parse but a user plainly means as a string: letters, digits and
+/// `-_./`, starting with a letter (numbers, booleans, arrays and quoted strings parse as TOML).
+fn is_bare_word(v: &str) -> bool {
+    v.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && v.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '/'))
 }
 
 /// Look up a dotted path (`a.b[2].c` style from serde_path_to_error) in a table for messages.
@@ -475,7 +580,10 @@ impl Scenario {
     /// with `[plant]` applied and the `[unsteady]` model; the controller models the nominal one.
     pub fn build(&self) -> Result<BuiltScenario, ScenarioError> {
         let spec = &self.spec;
-        let true_airframe = spec.plant.apply(&self.source, &self.airframe)?;
+        let mut true_airframe = spec.plant.apply(&self.source, &self.airframe)?;
+        if let AeroModel::Tables(t) = &mut true_airframe.aero {
+            t.adjust = spec.aero.adjust();
+        }
         let mut plant = Plant::with_uncertainty(true_airframe, spec.uncertainty);
         plant.unsteady = spec.unsteady;
         let trim = trim(
@@ -635,6 +743,7 @@ fn validate(file: &str, s: &ScenarioSpec, af: &Airframe) -> Result<(), ConfigErr
         20f64.to_radians(),
     )?;
     s.plant.validate(&v, "plant")?;
+    s.aero.validate(&v, af)?;
     Ok(())
 }
 

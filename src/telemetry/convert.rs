@@ -194,6 +194,17 @@ impl StepMessages {
         a.cm_de_per_rad = c.cm_de;
         a.cn_da_per_rad = c.cn_da;
         a.cn_dr_per_rad = c.cn_dr;
+        a.cx_da_per_rad = c.cx_da;
+        a.cx_de_per_rad = c.cx_de;
+        a.cx_dr_per_rad = c.cx_dr;
+        a.cy_de_per_rad = c.cy_de;
+        a.cz_da_per_rad = c.cz_da;
+        a.cz_dr_per_rad = c.cz_dr;
+        a.cl_de_per_rad = c.cl_de;
+        a.cm_da_per_rad = c.cm_da;
+        a.cm_dr_per_rad = c.cm_dr;
+        a.cn_de_per_rad = c.cn_de;
+        a.outside_tables_flags = u32::from(e.aero_exit.0);
         set(&mut a.unsteady_a_per_rad, &e.unsteady.a);
         a.unsteady_b_per_s = e.unsteady.b;
         set(&mut a.true_eta, &x.eta);
@@ -340,6 +351,7 @@ impl StepMessages {
         m.ec_j = r.ec_j;
         m.ec_ud_j = r.ec_ud_j;
         m.manifold_time_s = r.manifold_time_s;
+        m.time_outside_tables_s = r.time_outside_tables_s;
         for (i, (slot, (_, a))) in saturation_slots(m)
             .into_iter()
             .zip(r.actuators.entries())

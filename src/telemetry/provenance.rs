@@ -36,6 +36,9 @@ pub struct Provenance {
     /// The resolved scenario document and the airframe document used.
     pub scenario_toml: String,
     pub airframe_toml: String,
+    /// SHA-256 of the aerodynamic tables the airframe reads (MODEL.md §4.6); `None` for the
+    /// surrogate, whose model is code.
+    pub tables_sha256: Option<String>,
 }
 
 impl Provenance {
@@ -60,6 +63,7 @@ impl Provenance {
             dispersion: Vec::new(),
             scenario_toml: sc.resolved_toml.clone(),
             airframe_toml,
+            tables_sha256: sc.airframe.aero_digest().map(str::to_string),
         }
     }
 
@@ -75,6 +79,11 @@ impl Provenance {
         };
         field("scenario", self.scenario_toml.as_bytes());
         field("airframe", self.airframe_toml.as_bytes());
+        // Only a table airframe has data outside its document (so the surrogate's hash is
+        // unchanged by this field's existence).
+        if let Some(t) = &self.tables_sha256 {
+            field("tables", t.as_bytes());
+        }
         field("seed", self.seed_text().as_bytes());
         field("dispersion", self.dispersion_text().as_bytes());
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
@@ -111,6 +120,9 @@ impl Provenance {
         put("dispersion", self.dispersion_text());
         put("crate_version", CRATE_VERSION.to_string());
         put("git_revision", GIT_REVISION.to_string());
+        if let Some(t) = &self.tables_sha256 {
+            put("tables_sha256", t.clone());
+        }
         put("config_sha256", self.config_hash());
         put(
             "time_epoch",

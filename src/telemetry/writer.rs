@@ -15,6 +15,7 @@ use super::topics::{self, TopicInfo};
 use crate::metrics::{MetricReport, Metrics};
 use crate::model::airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
 use crate::model::plant::Uncertainty;
+use crate::model::tables::GridExit;
 use crate::sim::closed_loop::Frame;
 use crate::sim::runner::{metric_sample, RunResult, Sink};
 use crate::sim::scenario::Scenario;
@@ -101,6 +102,8 @@ struct Events {
     saturated_since_s: [f64; N_ACT],
     on_manifold: bool,
     blended_out: bool,
+    /// Table edges the aerodynamic lookups were clamped at (MODEL.md §4.6).
+    outside_tables: GridExit,
 }
 
 /// An MCAP file being written from frames.
@@ -418,6 +421,38 @@ impl<W: Write + Seek> McapSink<W> {
             };
             self.event(ns, level, text)?;
         }
+        let exit = frame.plant.aero_exit;
+        if exit != self.events.outside_tables {
+            let was = self.events.outside_tables;
+            self.events.outside_tables = exit;
+            let x = &frame.plant_state;
+            let (alpha, beta, de) = (
+                x.alpha.to_degrees(),
+                x.beta.to_degrees(),
+                x.delta[1].to_degrees(),
+            );
+            let (level, text) = if exit.inside() {
+                (
+                    Level::Info,
+                    format!(
+                        "back inside the aerodynamic tables (alpha = {alpha:.2} deg, beta = \
+                         {beta:.2} deg, de = {de:.2} deg) after {} (t = {t:.3} s)",
+                        was.describe()
+                    ),
+                )
+            } else {
+                (
+                    Level::Warning,
+                    format!(
+                        "outside the aerodynamic tables: {} (alpha = {alpha:.2} deg, beta = \
+                         {beta:.2} deg, de = {de:.2} deg); coefficients clamped at the edge, \
+                         not extrapolated (t = {t:.3} s)",
+                        exit.describe()
+                    ),
+                )
+            };
+            self.event(ns, level, text)?;
+        }
         let out = frame.control.w_s <= 0.0;
         if out != self.events.blended_out {
             self.events.blended_out = out;
@@ -533,6 +568,7 @@ fn empty_report() -> MetricReport {
         min_vt_m_s: 0.0,
         max_vt_m_s: 0.0,
         max_qbar_pa: 0.0,
+        time_outside_tables_s: 0.0,
         samples: 0,
         t_final_s: 0.0,
     }
