@@ -59,6 +59,14 @@ golden_tests! {
     herbst_case2 => "herbst-case2",
     herbst_case3 => "herbst-case3",
     herbst_saturation => "herbst-saturation",
+    f16_aoa_ncea => "f16-aoa-ncea",
+    f16_aoa_cea1 => "f16-aoa-cea1",
+    f16_aoa_cea2 => "f16-aoa-cea2",
+    f16_aoa_cea3 => "f16-aoa-cea3",
+    f16_herbst_case1 => "f16-herbst-case1",
+    f16_herbst_case2 => "f16-herbst-case2",
+    f16_herbst_case3 => "f16-herbst-case3",
+    f16_herbst_saturation => "f16-herbst-saturation",
 }
 
 #[test]

@@ -6,8 +6,9 @@ use flightbench::paper::{self, evaluate};
 #[test]
 fn expected_conclusions_hold_and_unreproduced_ones_are_marked() {
     let cmp = paper::compare().unwrap();
-    assert_eq!(cmp.runs.len(), 8);
-    for c in &cmp.conclusions {
+    assert_eq!(cmp.runs.len(), 16, "eight scenarios on each airframe");
+    assert_eq!(cmp.conclusions.len(), cmp.conclusions_f16.len());
+    for c in cmp.conclusions.iter().chain(&cmp.conclusions_f16) {
         if c.expected {
             assert!(
                 c.holds,
@@ -86,15 +87,19 @@ fn paper_cli_json_has_runs_and_conclusions() {
         String::from_utf8_lossy(&o.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["runs"].as_array().unwrap().len(), 8);
+    assert_eq!(v["runs"].as_array().unwrap().len(), 16);
     assert!(v["conclusions"].as_array().unwrap().len() >= 10);
+    assert_eq!(
+        v["conclusions_f16"].as_array().unwrap().len(),
+        v["conclusions"].as_array().unwrap().len()
+    );
     let table = std::process::Command::new(env!("CARGO_BIN_EXE_flightbench"))
         .arg("paper")
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(
-        text.contains("SURROGATE") && text.contains("0.3205"),
+        text.contains("SURROGATE") && text.contains("TP-1538") && text.contains("0.3205"),
         "{text}"
     );
 }

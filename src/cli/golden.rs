@@ -14,7 +14,7 @@ pub enum GoldenCommand {
 
 #[derive(Debug, clap::Args)]
 pub struct GoldenArgs {
-    /// Built-in scenarios (default: all eight).
+    /// Built-in scenarios (default: all sixteen).
     pub scenarios: Vec<String>,
     /// Golden directory.
     #[arg(long, value_name = "DIR")]

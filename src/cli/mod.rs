@@ -44,7 +44,8 @@ pub enum Command {
     Inspect(telemetry::InspectArgs),
     /// Export chosen message paths of an MCAP file to CSV.
     Export(telemetry::ExportArgs),
-    /// Run all eight built-in scenarios and compare with the paper's Table 2 and conclusions.
+    /// Run the sixteen built-in scenarios (eight per airframe) and compare with the paper's Table 2
+    /// and conclusions.
     Paper(paper::PaperArgs),
     /// Golden-trace regression: compare runs with `golden/`, or bless an intended change.
     Golden {

@@ -1,6 +1,6 @@
 //! `flightbench paper`: Table 2 of the paper beside the bench, and its conclusions.
 
-use flightbench::paper::{self, PAPER_TABLE_2};
+use flightbench::paper::{self, Conclusion, AIRFRAMES, PAPER_TABLE_2};
 
 #[derive(Debug, clap::Args)]
 pub struct PaperArgs {
@@ -34,18 +34,43 @@ pub fn run(args: &PaperArgs) -> anyhow::Result<i32> {
         println!("{}", serde_json::to_string_pretty(&cmp)?);
         return Ok(code);
     }
-    println!("Zhou et al. (2021), Table 2, beside flightbench.");
-    println!("The bench flies a documented SURROGATE airframe (MODEL.md §4): the paper's wind-tunnel data");
-    println!(
-        "are not public, so its numbers are for reference; the comparison is of conclusions.\n"
-    );
-    println!("Scenario (a): AOA tracking (bench | paper)");
+    println!("Zhou et al. (2021), Table 2, beside flightbench, on two airframes: the documented analytic");
+    println!("SURROGATE (MODEL.md §4) and the NASA TP-1538 F-16 wind-tunnel tables with the paper's thrust");
+    println!("vectoring (MODEL.md §4.6; scenarios `f16-…`). Neither is the paper's aircraft (its data are not");
+    println!("public): the paper's numbers are for reference; the comparison is of conclusions.\n");
+    for (prefix, airframe) in AIRFRAMES {
+        print_tables(&cmp, prefix, airframe);
+    }
+    println!("\nThe paper's conclusions on this bench (surrogate | F-16):");
+    for (a, b) in cmp.conclusions.iter().zip(&cmp.conclusions_f16) {
+        println!("  [{} | {}] {:>2}. {}", mark(a), mark(b), a.id, a.claim);
+        println!("        surrogate: {}", a.evidence);
+        println!("        F-16:      {}", b.evidence);
+    }
+    if code != 0 {
+        eprintln!("error: a conclusion the bench is expected to reproduce does not hold");
+    }
+    Ok(code)
+}
+
+fn mark(c: &Conclusion) -> &'static str {
+    match (c.holds, c.expected) {
+        (true, _) => "holds         ",
+        (false, false) => "not reproduced",
+        (false, true) => "FAILS         ",
+    }
+}
+
+fn print_tables(cmp: &paper::PaperComparison, prefix: &str, airframe: &str) {
+    println!("Scenario (a): AOA tracking on the {airframe} (bench | paper)");
     println!(
         "  {:<22} {:>17} {:>17} {:>23} {:>15} {:>15}",
         "method", "RMSE [deg]", "max error [deg]", "EC [J]", "max|de| [deg]", "max|dz| [deg]"
     );
     for (name, p) in PAPER_TABLE_2 {
-        let Some(r) = cmp.run(name) else { continue };
+        let Some(r) = cmp.run(&format!("{prefix}{name}")) else {
+            continue;
+        };
         let m = &r.result.metrics;
         println!(
             "  {:<22} {:>8.4} | {:<6.4} {:>8.3} | {:<6.2} {:>10.4e} | {:<10.3e} {:>6.2} | {:<6.2} {:>6.2} | {:<6.2}",
@@ -62,7 +87,9 @@ pub fn run(args: &PaperArgs) -> anyhow::Result<i32> {
             p.max_dz_deg
         );
     }
-    println!("\nScenario (b): Herbst manoeuvre (the paper gives no table; commands designed for the surrogate)");
+    println!(
+        "\nScenario (b): Herbst manoeuvre on the {airframe} (the paper gives no table; commands designed here)"
+    );
     println!(
         "  {:<28} {:>10} {:>10} {:>11} {:>13} {:>12} {:>10}",
         "case", "RMSE [deg]", "max error", "EC [J]", "manifold [s]", "track [deg]", "max alpha"
@@ -73,7 +100,9 @@ pub fn run(args: &PaperArgs) -> anyhow::Result<i32> {
         "herbst-case3",
         "herbst-saturation",
     ] {
-        let Some(r) = cmp.run(name) else { continue };
+        let Some(r) = cmp.run(&format!("{prefix}{name}")) else {
+            continue;
+        };
         let m = &r.result.metrics;
         println!(
             "  {:<28} {:>10.4} {:>10.3} {:>11.4e} {:>13} {:>12.1} {:>10.2}",
@@ -87,18 +116,5 @@ pub fn run(args: &PaperArgs) -> anyhow::Result<i32> {
             m.max_alpha_deg
         );
     }
-    println!("\nThe paper's conclusions on this bench:");
-    for c in &cmp.conclusions {
-        let mark = match (c.holds, c.expected) {
-            (true, _) => "holds         ",
-            (false, false) => "not reproduced",
-            (false, true) => "FAILS         ",
-        };
-        println!("  [{mark}] {:>2}. {}", c.id, c.claim);
-        println!("                       {}", c.evidence);
-    }
-    if code != 0 {
-        eprintln!("error: a conclusion the bench is expected to reproduce does not hold");
-    }
-    Ok(code)
+    println!();
 }

@@ -24,8 +24,10 @@ use crate::model::{trim, Airframe, Plant, Trim, TrimError, TrimRequest};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The built-in scenarios: (name, TOML text).
-pub const BUILTIN_SCENARIOS: [(&str, &str); 8] = [
+/// The built-in scenarios: (name, TOML text). The first eight fly the surrogate airframe
+/// (MODEL.md §8); the `f16-` variants fly the TP-1538 F-16 tables (§3.4, §4.6) with the changes
+/// explained in their files and in `docs/f16-tp1538.md`.
+pub const BUILTIN_SCENARIOS: [(&str, &str); 16] = [
     ("aoa-ncea", include_str!("scenarios/aoa-ncea.toml")),
     ("aoa-cea1", include_str!("scenarios/aoa-cea1.toml")),
     ("aoa-cea2", include_str!("scenarios/aoa-cea2.toml")),
@@ -36,6 +38,26 @@ pub const BUILTIN_SCENARIOS: [(&str, &str); 8] = [
     (
         "herbst-saturation",
         include_str!("scenarios/herbst-saturation.toml"),
+    ),
+    ("f16-aoa-ncea", include_str!("scenarios/f16-aoa-ncea.toml")),
+    ("f16-aoa-cea1", include_str!("scenarios/f16-aoa-cea1.toml")),
+    ("f16-aoa-cea2", include_str!("scenarios/f16-aoa-cea2.toml")),
+    ("f16-aoa-cea3", include_str!("scenarios/f16-aoa-cea3.toml")),
+    (
+        "f16-herbst-case1",
+        include_str!("scenarios/f16-herbst-case1.toml"),
+    ),
+    (
+        "f16-herbst-case2",
+        include_str!("scenarios/f16-herbst-case2.toml"),
+    ),
+    (
+        "f16-herbst-case3",
+        include_str!("scenarios/f16-herbst-case3.toml"),
+    ),
+    (
+        "f16-herbst-saturation",
+        include_str!("scenarios/f16-herbst-saturation.toml"),
     ),
 ];
 
