@@ -353,3 +353,64 @@ fn every_table_term_reaches_the_f16_plant_alone_and_not_the_controller() {
         }
     }
 }
+
+#[test]
+fn the_f16_nightly_flies_its_dispersed_tables_and_cg_and_the_controller_keeps_the_nominal() {
+    // The second embedded campaign (`nightly-f16`) on the TP-1538 tables: for a few runs, the
+    // values in runs.csv are what the plant's build-up and CG use (MODEL.md §4.6), and the
+    // controller keeps the nominal tables and CG.
+    use flightbench::model::aerodynamics::AeroModel;
+    let c = Campaign::builtin("nightly-f16")
+        .expect("built-in")
+        .unwrap()
+        .with_runs(10)
+        .unwrap();
+    assert!(c.spec.dispersions.iter().any(|d| d.target.is_table_term()));
+    let dir = fresh_dir("f16-nightly/campaign");
+    run_into(&c, &dir, 2);
+    let (header, rows) = csv_rows(&read(&dir, "runs.csv"));
+    let nominal = &c.base;
+    let tables = |a: &AeroModel| match a {
+        AeroModel::Tables(t) => (**t).clone(),
+        AeroModel::Surrogate => panic!("the F-16 campaign flies the surrogate"),
+    };
+    let t0 = tables(&nominal.airframe.aero);
+    let mut checked = 0;
+    for row in rows.iter().filter(|r| r[2] == "completed").take(3) {
+        let index: u64 = row[0].parse().unwrap();
+        let built = dispersed(&c, index).1.unwrap().build().unwrap();
+        for d in &c.spec.dispersions {
+            let col = header.iter().position(|h| *h == d.target.path()).unwrap();
+            let in_csv: f64 = row[col].parse().unwrap();
+            let used = d.target.read_back(&built, nominal);
+            let tol = if d.target.is_table_term() {
+                0.0
+            } else {
+                1e-12 * in_csv.abs().max(1.0)
+            };
+            assert!(
+                (used - in_csv).abs() <= tol,
+                "run {index} {}: csv {in_csv}, plant uses {used}",
+                d.target
+            );
+        }
+        // The CG offset moves the plant's CG in the build-up (forward = smaller fraction).
+        let col = header
+            .iter()
+            .position(|h| *h == "plant.cg_x_offset_m")
+            .unwrap();
+        let offset: f64 = row[col].parse().unwrap();
+        let tp = tables(&built.closed_loop.plant.airframe.aero);
+        let expect = t0.x_cg_frac - offset / nominal.airframe.cbar;
+        assert!(
+            (tp.x_cg_frac - expect).abs() < 1e-15,
+            "{} vs {expect}",
+            tp.x_cg_frac
+        );
+        assert!(!tp.adjust.is_identity());
+        let tc = tables(&built.closed_loop.controller.airframe.aero);
+        assert!(tc.adjust.is_identity() && tc.x_cg_frac == t0.x_cg_frac);
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+}

@@ -42,7 +42,7 @@ pub use metric::Metric;
 pub use output::Shard;
 pub use record::{RunRecord, RunStatus};
 pub use retain::{JsonRetainer, McapRetainer, Retainer};
-pub use spec::{Campaign, CampaignSpec, DEFAULT_SPEC_TOML};
+pub use spec::{Campaign, CampaignSpec, BUILTIN_SPECS, DEFAULT_SPEC_TOML};
 pub use summary::Summary;
 
 use crate::config::ConfigError;

@@ -19,6 +19,14 @@ use std::path::Path;
 pub const DEFAULT_SPEC_TOML: &str = include_str!("nightly.toml");
 /// The name under which the default spec is reported.
 pub const DEFAULT_SPEC_NAME: &str = "<built-in campaign nightly>";
+/// The nightly campaign on the TP-1538 F-16 tables (MODEL.md §4.6).
+pub const F16_SPEC_TOML: &str = include_str!("nightly-f16.toml");
+/// The built-in campaign specs by name: `nightly` (the default, on the surrogate) and
+/// `nightly-f16` (on the F-16 tables).
+pub const BUILTIN_SPECS: [(&str, &str); 2] = [
+    ("nightly", DEFAULT_SPEC_TOML),
+    ("nightly-f16", F16_SPEC_TOML),
+];
 
 /// A comparison in a pass criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -264,10 +272,24 @@ impl Campaign {
         Self::from_toml_str(DEFAULT_SPEC_NAME, DEFAULT_SPEC_TOML, None)
     }
 
-    /// Load a spec file, or the default when `path` is `None`.
+    /// A built-in campaign by name ([`BUILTIN_SPECS`]).
+    pub fn builtin(name: &str) -> Option<Result<Self, CampaignError>> {
+        let (n, text) = BUILTIN_SPECS.iter().find(|(n, _)| *n == name)?;
+        Some(if *n == "nightly" {
+            Self::default_nightly()
+        } else {
+            Self::from_toml_str(&format!("<built-in campaign {n}>"), text, None)
+        })
+    }
+
+    /// Load a spec file (or, when no such file exists, a built-in spec by name), or the
+    /// default when `path` is `None`.
     pub fn load(path: Option<&Path>) -> Result<Self, CampaignError> {
         match path {
             None => Self::default_nightly(),
+            Some(p) if !p.exists() && p.to_str().is_some_and(|n| Self::builtin(n).is_some()) => {
+                Self::builtin(p.to_str().unwrap_or_default()).unwrap_or_else(Self::default_nightly)
+            }
             Some(p) => {
                 let file = p.display().to_string();
                 let text = std::fs::read_to_string(p).map_err(|e| ConfigError::Io {
@@ -581,6 +603,11 @@ impl Campaign {
             return Self::default_nightly();
         }
         let p = Path::new(what);
+        if !p.exists() {
+            if let Some(c) = Self::builtin(what) {
+                return c;
+            }
+        }
         if p.is_dir() {
             let m = super::output::Manifest::open(p)?;
             return Self::from_manifest(&m, p);

@@ -14,8 +14,13 @@ use std::time::{Duration, Instant};
 pub enum CampaignCommand {
     /// Run (or resume, or extend) a campaign into a directory.
     Run(RunArgs),
-    /// Print the embedded default (nightly) campaign spec.
-    ShowDefault,
+    /// Print an embedded campaign spec: `nightly` (the default, surrogate) or `nightly-f16`
+    /// (TP-1538 F-16 tables).
+    ShowDefault {
+        /// Built-in spec name.
+        #[arg(default_value = "nightly")]
+        name: String,
+    },
     /// Fly one run of a campaign again, exactly, and print its record.
     Rerun(RerunArgs),
     /// Merge shard directories of one campaign into one directory.
@@ -26,7 +31,8 @@ pub enum CampaignCommand {
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Campaign spec TOML file (default: the embedded nightly spec).
+    /// Campaign spec TOML file, or a built-in spec name (`nightly`, `nightly-f16`); default:
+    /// the embedded nightly spec.
     pub spec: Option<PathBuf>,
     /// Output directory.
     #[arg(long, default_value = "campaign-out")]
@@ -97,9 +103,27 @@ pub struct CompareArgs {
 pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
     match cmd {
         CampaignCommand::Run(a) => run_cmd(&a),
-        CampaignCommand::ShowDefault => {
-            print!("{}", flightbench::campaign::DEFAULT_SPEC_TOML);
-            Ok(0)
+        CampaignCommand::ShowDefault { name } => {
+            match flightbench::campaign::BUILTIN_SPECS
+                .iter()
+                .find(|(n, _)| *n == name)
+            {
+                Some((_, text)) => {
+                    print!("{text}");
+                    Ok(0)
+                }
+                None => {
+                    let known: Vec<&str> = flightbench::campaign::BUILTIN_SPECS
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect();
+                    eprintln!(
+                        "error: no built-in campaign `{name}` (built-in: {})",
+                        known.join(", ")
+                    );
+                    Ok(2)
+                }
+            }
         }
         CampaignCommand::Rerun(a) => rerun(&a),
         CampaignCommand::Merge(a) => {
