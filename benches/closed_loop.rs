@@ -1,5 +1,6 @@
 //! Closed-loop speed: one closed-loop derivative (plant + NCEA controller) and a full 30 s Herbst
-//! case-1 run (6000 RK4 steps, all metrics, no logging). Target: ≤ 25 ms per run on one core.
+//! case-1 run (6000 RK4 steps, all metrics, no logging), on the surrogate and on the TP-1538
+//! F-16 tables (`f16-herbst-case1`). Target: ≤ 25 ms per run on one core, on either airframe.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flightbench::sim::runner::run_scenario;
@@ -24,6 +25,10 @@ fn closed_loop_benches(c: &mut Criterion) {
     group.sample_size(20);
     group.bench_function("herbst_case1_30s_metrics", |b| {
         b.iter(|| black_box(run_scenario(&sc, &mut []).expect("run").metrics.rmse_deg))
+    });
+    let f16 = Scenario::load("f16-herbst-case1", &[]).expect("built-in scenario");
+    group.bench_function("f16_herbst_case1_30s_metrics", |b| {
+        b.iter(|| black_box(run_scenario(&f16, &mut []).expect("run").metrics.rmse_deg))
     });
     group.finish();
 }

@@ -28,9 +28,114 @@ pub struct TrimArgs {
     pub d_cm: f64,
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub d_cn: f64,
-    /// Print one JSON object instead of a table.
+    /// Trim at every angle of attack FROM:TO:STEP [deg] (e.g. `-5:60:2.5`) and print where
+    /// level trim exists, with the reason where it does not (`--alpha-deg` is then ignored).
+    #[arg(long, value_name = "FROM:TO:STEP", allow_hyphen_values = true)]
+    pub sweep_alpha_deg: Option<String>,
+    /// Print one JSON object (a JSON array with `--sweep-alpha-deg`) instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// One row of a sweep.
+#[derive(Serialize)]
+struct SweepRow {
+    alpha_deg: f64,
+    trimmed: bool,
+    vt_m_s: Option<f64>,
+    thrust_per_engine_n: Option<f64>,
+    de_deg: Option<f64>,
+    dz_deg: Option<f64>,
+    max_residual: Option<f64>,
+    reason: Option<String>,
+}
+
+fn parse_sweep(text: &str) -> anyhow::Result<Vec<f64>> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let bad = || {
+        anyhow::anyhow!(
+            "--sweep-alpha-deg = {text:?}: expected FROM:TO:STEP in degrees with STEP > 0 and \
+             FROM <= TO, e.g. -5:60:2.5"
+        )
+    };
+    let [a, b, st] = parts[..] else {
+        return Err(bad());
+    };
+    let (a, b, st): (f64, f64, f64) = (
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
+        st.trim().parse().map_err(|_| bad())?,
+    );
+    if !(a.is_finite() && b.is_finite() && st.is_finite()) || st <= 0.0 || a > b {
+        return Err(bad());
+    }
+    let n = ((b - a) / st + 1e-9).floor() as usize;
+    if n > 10_000 {
+        anyhow::bail!(
+            "--sweep-alpha-deg = {text:?}: {} points is too many (at most 10000)",
+            n + 1
+        );
+    }
+    Ok((0..=n).map(|i| a + i as f64 * st).collect())
+}
+
+fn sweep(plant: &Plant, args: &TrimArgs, text: &str) -> anyhow::Result<i32> {
+    let mut rows = Vec::new();
+    for alpha_deg in parse_sweep(text)? {
+        let req = TrimRequest {
+            altitude_m: args.altitude_m,
+            alpha_rad: alpha_deg.to_radians(),
+        };
+        rows.push(match trim(plant, &req) {
+            Ok(t) => SweepRow {
+                alpha_deg,
+                trimmed: true,
+                vt_m_s: Some(t.vt_m_s),
+                thrust_per_engine_n: Some(t.thrust_n),
+                de_deg: Some(t.delta_rad[1].to_degrees()),
+                dz_deg: Some(t.delta_rad[5].to_degrees()),
+                max_residual: Some(t.max_residual()),
+                reason: None,
+            },
+            Err(e) => SweepRow {
+                alpha_deg,
+                trimmed: false,
+                vt_m_s: None,
+                thrust_per_engine_n: None,
+                de_deg: None,
+                dz_deg: None,
+                max_residual: None,
+                reason: Some(e.to_string()),
+            },
+        });
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!(
+            "Level trim of {} at h = {} m ({}):",
+            plant.airframe.name,
+            args.altitude_m,
+            plant.airframe.aero.describe()
+        );
+        println!("  alpha [deg]     Vt [m/s]   T/engine [N]    de [deg]    dz [deg]");
+        for r in &rows {
+            match (r.vt_m_s, r.thrust_per_engine_n, r.de_deg, r.dz_deg) {
+                (Some(v), Some(t), Some(de), Some(dz)) => println!(
+                    "  {:>11.2} {:>12.4} {:>14.2} {:>11.4} {:>11.4}",
+                    r.alpha_deg, v, t, de, dz
+                ),
+                _ => println!(
+                    "  {:>11.2}   no level trim: {}",
+                    r.alpha_deg,
+                    r.reason.as_deref().unwrap_or("?")
+                ),
+            }
+        }
+        let n = rows.iter().filter(|r| r.trimmed).count();
+        println!("  {n} of {} angles of attack trim", rows.len());
+    }
+    Ok(0)
 }
 
 #[derive(Serialize)]
@@ -70,6 +175,9 @@ pub fn run(args: &TrimArgs) -> anyhow::Result<i32> {
         d_cn: args.d_cn,
     };
     let plant = Plant::with_uncertainty(airframe, dc);
+    if let Some(text) = &args.sweep_alpha_deg {
+        return sweep(&plant, args, text);
+    }
     let req = TrimRequest {
         altitude_m: args.altitude_m,
         alpha_rad: args.alpha_deg.to_radians(),

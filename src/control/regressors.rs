@@ -7,6 +7,7 @@
 //! enter only through the regressors W and D.
 
 use crate::model::aero::{self, ControlDerivatives, NominalCoefficients};
+use crate::model::aerodynamics::AeroEval;
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::atmosphere::{self, G0};
 use crate::model::effectiveness::{self, G2Matrix};
@@ -82,6 +83,13 @@ pub fn moment_to_rate(af: &Airframe, alpha: f64, moment: &Vector3<f64>) -> Vecto
 /// Evaluate f1, f2, W1, W2, D1, D2, G2 and dD/dalpha, dD/dbeta (MODEL.md §5.1, §3.2–3.3).
 #[inline]
 pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
+    evaluate_with(af, m, None)
+}
+
+/// [`evaluate`] with the airframe's aerodynamic model already evaluated at `m` (the seam of
+/// MODEL.md §4.6: `af.aerodynamics(alpha, beta, Vt, p, q, r, [da, de, dr])`), if available.
+#[inline]
+pub fn evaluate_with(af: &Airframe, m: &Measured, aero: Option<&AeroEval>) -> ModelFunctions {
     let c = &af.inertia;
     let mass = af.mass_kg;
     let vt = m.vt;
@@ -100,7 +108,10 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
 
     // The nominal aircraft's aerodynamics at the measured state and deflections, through the
     // seam (§4.6): `total` for the known force, `bar` for f2, `control` for G2.
-    let ae = af.aerodynamics(&tr, vt, p, q, r, [da, de, dr]);
+    let ae = match aero {
+        Some(a) => *a,
+        None => af.aerodynamics(&tr, vt, p, q, r, [da, de, dr]),
+    };
     let (nominal, cd) = (ae.bar, ae.control);
 
     // Known body force Fk (§5.1): nominal aerodynamics with measured surface deflections,

@@ -59,6 +59,21 @@ impl AeroModel {
         }
     }
 
+    /// Is this the same model as `other` — the same function of the same inputs (the surrogate,
+    /// or the same table set with the same CG and term adjustments)?
+    pub fn same_as(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Self::Surrogate, Self::Surrogate) => true,
+            (Self::Tables(a), Self::Tables(b)) => {
+                Arc::ptr_eq(&a.set, &b.set)
+                    && a.x_cg_ref_frac == b.x_cg_ref_frac
+                    && a.x_cg_frac == b.x_cg_frac
+                    && a.adjust == b.adjust
+            }
+            _ => false,
+        }
+    }
+
     /// Do the control derivatives depend on the deflections? (Not for the surrogate: its
     /// derivatives are functions of alpha alone.)
     pub fn derivatives_depend_on_deflections(&self) -> bool {

@@ -10,6 +10,7 @@
 
 use super::actuators;
 use super::aero::{ControlDerivatives, NominalCoefficients, Trig};
+use super::aerodynamics::AeroEval;
 use super::airframe::{Airframe, N_ACT};
 use super::atmosphere::{self, Air, G0};
 use super::propulsion;
@@ -253,6 +254,9 @@ pub struct PlantEval {
     /// Which table edges the aerodynamic lookups were clamped at (§4.6; always inside for the
     /// surrogate).
     pub aero_exit: GridExit,
+    /// The aerodynamic model's evaluation at this state and these deflections (§4.6), before
+    /// eta and dC.
+    pub aero: AeroEval,
     /// Unsteady coefficients at this alpha (§4.5).
     pub unsteady: UnsteadyCoefficients,
     /// Total body-axis coefficients `[CX, CY, CZ, Cl, Cm, Cn]` (§4.3).
@@ -505,6 +509,7 @@ impl Plant {
             nominal,
             control: cd,
             aero_exit: ae.exit,
+            aero: ae,
             unsteady,
             coeffs,
             aero_force,

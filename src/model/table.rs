@@ -41,12 +41,25 @@ pub struct Located {
 }
 
 /// A strictly increasing, finite set of breakpoints (at least two).
+///
+/// For constant-time lookups the axis keeps, besides its breakpoints, the inverse width of each
+/// segment and a bucket index: the range is cut into equal buckets no wider than the narrowest
+/// segment, each holding the segment its lower edge falls in, so a lookup is one multiply, one
+/// load and at most one step forward (no search, no division).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Axis {
     /// The variable with its unit, as written in the file header (`alpha_deg`).
     pub name: String,
     points: Vec<f64>,
+    inv_width: Vec<f64>,
+    /// Buckets per unit of the variable, and the segment at each bucket's lower edge (empty:
+    /// breakpoints too unevenly spaced for a small index; binary search instead).
+    bucket_scale: f64,
+    buckets: Vec<u32>,
 }
+
+/// Most buckets an axis index may use.
+const MAX_BUCKETS: usize = 4096;
 
 /// Why a table could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -125,9 +138,33 @@ impl Axis {
                 ));
             }
         }
+        let inv_width: Vec<f64> = points.windows(2).map(|w| 1.0 / (w[1] - w[0])).collect();
+        let (lo, hi) = (points[0], points[points.len() - 1]);
+        let min_width = points
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        // Buckets half the narrowest segment wide: a bucket then spans at most two segments.
+        let n = ((hi - lo) / (0.5 * min_width)).ceil();
+        let (bucket_scale, buckets) = if n.is_finite() && n >= 1.0 && (n as usize) < MAX_BUCKETS {
+            let n = n as usize;
+            let scale = n as f64 / (hi - lo);
+            let b = (0..n)
+                .map(|k| {
+                    let x = lo + k as f64 / scale;
+                    (points.partition_point(|&v| v <= x).max(1) - 1).min(points.len() - 2) as u32
+                })
+                .collect();
+            (scale, b)
+        } else {
+            (0.0, Vec::new())
+        };
         Ok(Self {
             name: name.to_string(),
             points,
+            inv_width,
+            bucket_scale,
+            buckets,
         })
     }
 
@@ -149,7 +186,7 @@ impl Axis {
     /// Find the segment of `x` (see [`Located`]). Outside the breakpoints the edge segment is
     /// returned with `frac` clamped to 0 or 1 and the exit recorded. A NaN `x` gives a NaN
     /// fraction, so the value read is NaN and the run's non-finite check stops it.
-    #[inline]
+    #[inline(always)]
     pub fn locate(&self, x: f64) -> Located {
         let p = &self.points;
         let n = p.len();
@@ -169,20 +206,76 @@ impl Axis {
             )
         } else {
             // p[0] < x < p[n-1]: the last breakpoint ≤ x (x at a breakpoint → that segment).
-            let lo = p.partition_point(|&v| v <= x) - 1;
-            (lo, (x - p[lo]) / (p[lo + 1] - p[lo]), Exit::Inside)
+            let mut lo = if self.buckets.is_empty() {
+                p.partition_point(|&v| v <= x) - 1
+            } else {
+                let k = ((x - p[0]) * self.bucket_scale) as usize;
+                self.buckets[k.min(self.buckets.len() - 1)] as usize
+            };
+            // The bucket's segment, corrected for the bucket width and for rounding in `k`.
+            while lo > 0 && x < p[lo] {
+                lo -= 1;
+            }
+            while lo + 2 < n && x >= p[lo + 1] {
+                lo += 1;
+            }
+            (lo, (x - p[lo]) * self.inv_width[lo], Exit::Inside)
         };
         Located {
             lo,
             frac,
-            inv_width: 1.0 / (p[lo + 1] - p[lo]),
+            inv_width: self.inv_width[lo],
             exit,
         }
     }
 }
 
+/// Bilinear weights of one grid cell, computed once per evaluation and shared by every 2-D table
+/// on that grid: `v = w00 v[i] + w01 v[i+1] + w10 v[i+nc] + w11 v[i+nc+1]`. At a node the weights
+/// are 0 and 1, so the stored value is returned exactly.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cell {
+    i: usize,
+    nc: usize,
+    w: [f64; 4],
+}
+
+impl Cell {
+    /// A placeholder cell (the first node with weight 0 everywhere).
+    pub const ZERO: Cell = Cell {
+        i: 0,
+        nc: 0,
+        w: [0.0; 4],
+    };
+
+    /// The four corner nodes (row-major indices) and their weights.
+    #[inline(always)]
+    pub fn corners(&self) -> ([usize; 4], [f64; 4]) {
+        (
+            [self.i, self.i + 1, self.i + self.nc, self.i + self.nc + 1],
+            self.w,
+        )
+    }
+
+    /// The cell of located row and column points on a grid with `nc` columns.
+    #[inline(always)]
+    pub fn new(r: &Located, c: &Located, nc: usize) -> Self {
+        let (fr, fc) = (r.frac, c.frac);
+        Self {
+            i: r.lo * nc + c.lo,
+            nc,
+            w: [
+                (1.0 - fr) * (1.0 - fc),
+                (1.0 - fr) * fc,
+                fr * (1.0 - fc),
+                fr * fc,
+            ],
+        }
+    }
+}
+
 /// `(1 − f) a + f b`: exact at both ends.
-#[inline]
+#[inline(always)]
 fn lerp(a: f64, b: f64, f: f64) -> f64 {
     (1.0 - f) * a + f * b
 }
@@ -216,7 +309,7 @@ impl Table1 {
     }
 
     /// Value at a located point.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, l: &Located) -> f64 {
         lerp(self.values[l.lo], self.values[l.lo + 1], l.frac)
     }
@@ -263,6 +356,18 @@ impl Table2 {
             ));
         }
         Ok(Self { rows, cols, values })
+    }
+
+    /// Number of column breakpoints.
+    pub fn ncols(&self) -> usize {
+        self.cols.points.len()
+    }
+
+    /// Value at a precomputed cell of this table's grid ([`Cell::new`] with this table's axes).
+    #[inline(always)]
+    pub fn at_cell(&self, c: &Cell) -> f64 {
+        let v = &self.values[c.i..c.i + c.nc + 2];
+        c.w[0] * v[0] + c.w[1] * v[1] + c.w[2] * v[c.nc] + c.w[3] * v[c.nc + 1]
     }
 
     /// Stored value at grid node (row `i`, column `j`).
@@ -340,6 +445,20 @@ impl Stack {
             .map(|k| &self.layers[k])
     }
 
+    /// Value and slope `dv/ds` at a located stack point and a precomputed cell of the layers'
+    /// grid (slope one-sided at a breakpoint of the stack axis, zero outside it).
+    #[inline(always)]
+    pub fn at_cell(&self, s: &Located, c: &Cell) -> (f64, f64) {
+        let v0 = self.layers[s.lo].at_cell(c);
+        let v1 = self.layers[s.lo + 1].at_cell(c);
+        let slope = if s.exit == Exit::Inside {
+            (v1 - v0) * s.inv_width
+        } else {
+            0.0
+        };
+        (lerp(v0, v1, s.frac), slope)
+    }
+
     /// Value and slope `dv/ds` at located points (slope one-sided at a breakpoint of the stack
     /// axis, zero outside it).
     #[inline]
@@ -384,6 +503,8 @@ fn number(file: &str, row: usize, column: usize, text: &str) -> Result<f64, Tabl
 /// The non-empty lines of a CSV text with their 1-based line numbers (a trailing comma on the
 /// header line is allowed: it is how the corner cell `alpha_deg\beta_deg,` is written).
 fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
+    // A spreadsheet's "CSV UTF-8" starts with a byte-order mark: not part of the header.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     text.lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))

@@ -27,7 +27,7 @@
 //! (`∂cm/∂δh` contains `∂cz/∂δh · dx`, `∂cn/∂δa` contains `−∂cy/∂δa · dx c̄/b`).
 
 pub use super::table::TableError;
-use super::table::{parse_table1, parse_table2, Axis, Exit, Located, Stack, Table1, Table2};
+use super::table::{parse_table1, parse_table2, Axis, Cell, Exit, Located, Stack, Table1, Table2};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -131,8 +131,6 @@ mod term {
     /// First of the nine damping terms cx_q … cn_r (in [`super::DAMPING`] order).
     pub const DAMPING: usize = 12;
     pub const DELTA_CM: usize = 21;
-    pub const DELTA_CLB: usize = 22;
-    pub const DELTA_CNB: usize = 23;
     pub const ETA: usize = 24;
 }
 
@@ -149,7 +147,7 @@ const BETA: &str = "beta_deg";
 const DH: &str = "dh_deg";
 
 /// Most distinct breakpoint sets per variable in one table set.
-const MAX_AXES: usize = 8;
+const MAX_AXES: usize = 4;
 
 /// Scale and offset per build-up term: the term's value `v` becomes `scale · v + offset`
 /// (its δh slope `scale · dv/dδh`). Identity by default.
@@ -174,7 +172,7 @@ impl TermAdjust {
         *self == Self::default()
     }
 
-    #[inline]
+    #[inline(always)]
     fn v(&self, k: usize, v: f64) -> f64 {
         self.scale[k] * v + self.offset[k]
     }
@@ -192,6 +190,8 @@ struct Ref2 {
     t: Table2,
     a: usize,
     b: usize,
+    /// Its slot in the packed grids (see [`Pack`]).
+    slot: usize,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -200,13 +200,35 @@ struct RefStack {
     d: usize,
     a: usize,
     b: usize,
+    /// The slot of each layer in the packed grids.
+    slots: Vec<usize>,
 }
+
+/// Every 2-D table on one (alpha, beta) grid packed node-major, `data[node · k + j]` for the
+/// grid's `k` tables: one evaluation reads the four corners of the cell once for all of them
+/// (a contiguous multiply-add per corner, which the compiler vectorises) instead of four
+/// scattered loads per table.
+#[derive(Debug, Clone, PartialEq)]
+struct Pack {
+    a: usize,
+    b: usize,
+    nc: usize,
+    /// First slot of this grid's tables in the evaluation's value array, and their number.
+    offset: usize,
+    k: usize,
+    data: Vec<f64>,
+}
+
+/// Most 2-D tables (stack layers included) in one table set.
+const MAX_SLOTS: usize = 64;
 
 /// An increment table measured at a deflection (`cl_da_20`: Cl with 20° of aileron).
 #[derive(Debug, Clone, PartialEq)]
 struct Increment {
     t: Ref2,
     at_deg: f64,
+    /// `1 / at_deg`.
+    per_deg: f64,
 }
 
 /// Which axes a lookup left (bit set = clamped at that edge).
@@ -267,6 +289,10 @@ pub struct TableSet {
     alpha_axes: Vec<Axis>,
     beta_axes: Vec<Axis>,
     dh_axes: Vec<Axis>,
+    /// The 2-D tables packed per grid.
+    packs: Vec<Pack>,
+    /// The beta range inside every table (the ΔClβ·β, ΔCnβ·β terms hold β inside it too).
+    beta_range: (f64, f64),
     stacks: [RefStack; 5],
     /// `Cl(α,β,δh=0)` and `Cn(α,β,δh=0)`: bases of the aileron and rudder increments.
     cl0: Ref2,
@@ -551,7 +577,7 @@ impl TableSet {
         ) -> Result<Ref2, TableError> {
             let a = intern(axes.0, &t.rows, &f.file)?;
             let b = intern(axes.1, &t.cols, &f.file)?;
-            Ok(Ref2 { t, a, b })
+            Ok(Ref2 { t, a, b, slot: 0 })
         }
         let mut stacks = Vec::with_capacity(5);
         let mut bases = Vec::with_capacity(2);
@@ -601,7 +627,13 @@ impl TableSet {
             let b = intern(&mut beta_axes, &tabs[0].cols, &first_file)?;
             let s = Stack::new(axis, tabs)
                 .map_err(|e| TableError::table(&first_file, e.to_string()))?;
-            stacks.push(RefStack { s, d, a, b });
+            stacks.push(RefStack {
+                s,
+                d,
+                a,
+                b,
+                slots: Vec::new(),
+            });
         }
         if bases.len() != 2 {
             return Err(missing(String::from(
@@ -618,6 +650,7 @@ impl TableSet {
             incs.push(Increment {
                 t: r2((&mut alpha_axes, &mut beta_axes), &f, t)?,
                 at_deg: at,
+                per_deg: 1.0 / at,
             });
         }
         let one = |name: &str, v: Option<(TableFile, Table1)>, axes: &mut Vec<Axis>| {
@@ -639,12 +672,21 @@ impl TableSet {
                 .map_err(|_| TableError::table(source, "internal: wrong table count"))
         }
         let [cl0, cn0]: [Ref2; 2] = into(source, bases)?;
-        Ok(Self {
+        let beta_range =
+            beta_axes
+                .iter()
+                .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), a| {
+                    let (l, h) = a.range();
+                    (lo.max(l), hi.min(h))
+                });
+        let mut set = Self {
             source: source.to_string(),
             digest,
             alpha_axes,
             beta_axes,
             dh_axes,
+            packs: Vec::new(),
+            beta_range,
             stacks: into(source, stacks)?,
             cl0,
             cn0,
@@ -653,7 +695,85 @@ impl TableSet {
             damping: into(source, damp)?,
             extras: into(source, ext)?,
             eta,
-        })
+        };
+        set.intern_grids()?;
+        Ok(set)
+    }
+
+    /// Pack every 2-D table (and stack layer) with the others on its (alpha, beta) grid and
+    /// give it its slot.
+    fn intern_grids(&mut self) -> Result<(), TableError> {
+        let mut tables: Vec<(usize, usize, &Table2)> = Vec::new();
+        for s in &self.stacks {
+            for l in s.s.layers() {
+                tables.push((s.a, s.b, l));
+            }
+        }
+        for r in [&self.cl0, &self.cn0, &self.cy]
+            .into_iter()
+            .chain(self.increments.iter().map(|i| &i.t))
+        {
+            tables.push((r.a, r.b, &r.t));
+        }
+        if tables.len() > MAX_SLOTS {
+            return Err(TableError::table(
+                &self.source,
+                format!("more than {MAX_SLOTS} two-dimensional tables in one table set"),
+            ));
+        }
+        // Group by grid, in first-seen order; slots are consecutive per grid.
+        let mut packs: Vec<Pack> = Vec::new();
+        let mut members: Vec<Vec<usize>> = Vec::new();
+        for (n, (a, b, t)) in tables.iter().enumerate() {
+            let g = match packs.iter().position(|p| p.a == *a && p.b == *b) {
+                Some(g) => g,
+                None => {
+                    packs.push(Pack {
+                        a: *a,
+                        b: *b,
+                        nc: t.ncols(),
+                        offset: 0,
+                        k: 0,
+                        data: Vec::new(),
+                    });
+                    members.push(Vec::new());
+                    packs.len() - 1
+                }
+            };
+            members[g].push(n);
+        }
+        let mut slot_of = vec![0; tables.len()];
+        let mut offset = 0;
+        for (p, m) in packs.iter_mut().zip(&members) {
+            p.offset = offset;
+            p.k = m.len();
+            let t0 = tables[m[0]].2;
+            let nodes = t0.rows.points().len() * p.nc;
+            p.data = vec![0.0; nodes * p.k];
+            for (j, &n) in m.iter().enumerate() {
+                slot_of[n] = offset + j;
+                let t = tables[n].2;
+                for i in 0..t.rows.points().len() {
+                    for c in 0..p.nc {
+                        p.data[(i * p.nc + c) * p.k + j] = t.node(i, c);
+                    }
+                }
+            }
+            offset += p.k;
+        }
+        let mut next = slot_of.into_iter();
+        let mut take = || next.next().unwrap_or(0);
+        for s in &mut self.stacks {
+            s.slots = (0..s.s.layers().len()).map(|_| take()).collect();
+        }
+        for r in [&mut self.cl0, &mut self.cn0, &mut self.cy]
+            .into_iter()
+            .chain(self.increments.iter_mut().map(|i| &mut i.t))
+        {
+            r.slot = take();
+        }
+        self.packs = packs;
+        Ok(())
     }
 
     /// The breakpoint ranges of the grid: `(alpha, beta, dh)`, each the intersection over the
@@ -701,77 +821,98 @@ pub struct TableEval {
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
+/// Initial values of the per-evaluation arrays (overwritten for every axis and grid in use).
+const LOCATED0: Located = Located {
+    lo: 0,
+    frac: 0.0,
+    inv_width: 0.0,
+    exit: Exit::Inside,
+};
+
 impl TableSet {
     /// Evaluate the build-up (module documentation) with the term adjustments `adj`.
     /// Allocation-free: every distinct axis is located once.
     pub fn evaluate(&self, x: &TableInput, adj: &TermAdjust) -> TableEval {
-        let alpha = x.alpha_rad / DEG;
-        let beta = x.beta_rad / DEG;
-        let [da, dh, dr] = [
-            x.surfaces[0] / DEG,
-            x.surfaces[1] / DEG,
-            x.surfaces[2] / DEG,
-        ];
+        let alpha = x.alpha_rad.to_degrees();
+        let beta = x.beta_rad.to_degrees();
+        let [da, dh, dr] = x.surfaces.map(f64::to_degrees);
         let mut exit = GridExit::default();
-        let mut la = [Located {
-            lo: 0,
-            frac: 0.0,
-            inv_width: 0.0,
-            exit: Exit::Inside,
-        }; MAX_AXES];
-        let mut lb = la;
-        let mut ld = la;
-        for (i, a) in self.alpha_axes.iter().enumerate() {
-            la[i] = a.locate(alpha);
-            exit.record(la[i].exit, GridExit::ALPHA_LOW, GridExit::ALPHA_HIGH);
+        let mut la = [LOCATED0; MAX_AXES];
+        let mut lb = [LOCATED0; MAX_AXES];
+        let mut ld = [LOCATED0; MAX_AXES];
+        for (l, a) in la.iter_mut().zip(&self.alpha_axes) {
+            *l = a.locate(alpha);
+            exit.record(l.exit, GridExit::ALPHA_LOW, GridExit::ALPHA_HIGH);
         }
-        for (i, a) in self.beta_axes.iter().enumerate() {
-            lb[i] = a.locate(beta);
-            exit.record(lb[i].exit, GridExit::BETA_LOW, GridExit::BETA_HIGH);
+        for (l, a) in lb.iter_mut().zip(&self.beta_axes) {
+            *l = a.locate(beta);
+            exit.record(l.exit, GridExit::BETA_LOW, GridExit::BETA_HIGH);
         }
-        for (i, a) in self.dh_axes.iter().enumerate() {
-            ld[i] = a.locate(dh);
-            exit.record(ld[i].exit, GridExit::DH_LOW, GridExit::DH_HIGH);
+        for (l, a) in ld.iter_mut().zip(&self.dh_axes) {
+            *l = a.locate(dh);
+            exit.record(l.exit, GridExit::DH_LOW, GridExit::DH_HIGH);
         }
-        let t2 = |r: &Ref2| r.t.at(&la[r.a], &lb[r.b]);
-        let t1a = |r: &Ref1| r.t.at(&la[r.a]);
+        // Every 2-D table at once: per grid, the cell's four corners times their weights.
+        let mut vals = [0.0; MAX_SLOTS];
+        for p in &self.packs {
+            let (corners, w) = Cell::new(&la[p.a], &lb[p.b], p.nc).corners();
+            let out = &mut vals[p.offset..p.offset + p.k];
+            for (node, w) in corners.into_iter().zip(w) {
+                let row = &p.data[node * p.k..(node + 1) * p.k];
+                for (o, v) in out.iter_mut().zip(row) {
+                    *o += w * v;
+                }
+            }
+        }
         // Stacks: value and slope per degree of δh, adjusted.
-        let st = |k: usize| {
+        let stack = |k: usize| {
             let s = &self.stacks[k];
-            let (v, dv) = s.s.at(&ld[s.d], &la[s.a], &lb[s.b]);
-            (adj.v(k, v), adj.scale[k] * dv)
+            let l = &ld[s.d];
+            let (v0, v1) = (vals[s.slots[l.lo]], vals[s.slots[l.lo + 1]]);
+            let slope = if l.exit == Exit::Inside {
+                (v1 - v0) * l.inv_width
+            } else {
+                0.0
+            };
+            (
+                adj.v(k, (1.0 - l.frac) * v0 + l.frac * v1),
+                adj.scale[k] * slope,
+            )
         };
-        let (cx_s, dcx) = st(term::CX);
-        let (cz_s, dcz) = st(term::CZ);
-        let (cm_s, dcm) = st(term::CM);
-        let (cl_s, dcl) = st(term::CL);
-        let (cn_s, dcn) = st(term::CN);
-        let cl0 = adj.v(term::CL, t2(&self.cl0));
-        let cn0 = adj.v(term::CN, t2(&self.cn0));
-        let cy_s = adj.v(term::CY, t2(&self.cy));
+        let (cx_s, dcx) = stack(term::CX);
+        let (cz_s, dcz) = stack(term::CZ);
+        let (cm_s, dcm) = stack(term::CM);
+        let (cl_s, dcl) = stack(term::CL);
+        let (cn_s, dcn) = stack(term::CN);
+        // The increments are differences of the *data* (a term's scale or offset acts on that
+        // term alone, not on the aileron and rudder power measured against it).
+        let cl0 = vals[self.cl0.slot];
+        let cn0 = vals[self.cn0.slot];
+        let cy_raw = vals[self.cy.slot];
+        let cy_s = adj.v(term::CY, cy_raw);
         // Increments per degree of deflection: ΔC / (measured deflection).
-        let inc = |k: usize, base: f64| {
-            let i = &self.increments[k];
-            adj.v(term::CY_DA + k, t2(&i.t) - base) / i.at_deg
-        };
-        let cy_da = inc(0, cy_s);
-        let cl_da = inc(1, cl0);
-        let cn_da = inc(2, cn0);
-        let cy_dr = inc(3, cy_s);
-        let cl_dr = inc(4, cl0);
-        let cn_dr = inc(5, cn0);
+        let bases = [cy_raw, cl0, cn0, cy_raw, cl0, cn0];
+        let mut incs = [0.0; 6];
+        for (k, (i, base)) in self.increments.iter().zip(bases).enumerate() {
+            incs[k] = adj.v(term::CY_DA + k, vals[i.t.slot] - base) * i.per_deg;
+        }
+        let [cy_da, cl_da, cn_da, cy_dr, cl_dr, cn_dr] = incs;
         let mut d = [0.0; 9];
         for (k, r) in self.damping.iter().enumerate() {
-            d[k] = adj.v(term::DAMPING + k, t1a(r));
+            d[k] = adj.v(term::DAMPING + k, r.t.at(&la[r.a]));
         }
         let [cxq, czq, cmq, cyp, cyr, clp, clr, cnp, cnr] = d;
-        let dcm0 = adj.v(term::DELTA_CM, t1a(&self.extras[0]));
-        let dclb = adj.v(term::DELTA_CLB, t1a(&self.extras[1]));
-        let dcnb = adj.v(term::DELTA_CNB, t1a(&self.extras[2]));
+        let mut e = [0.0; 3];
+        for (k, r) in self.extras.iter().enumerate() {
+            e[k] = adj.v(term::DELTA_CM + k, r.t.at(&la[r.a]));
+        }
+        let [dcm0, dclb, dcnb] = e;
         let le = &ld[self.eta.a];
         let eta = adj.v(term::ETA, self.eta.t.at(le));
         let deta = adj.scale[term::ETA] * self.eta.t.slope(le);
 
+        // β in the ΔClβ·β, ΔCnβ·β terms is held inside the tables' range like every lookup.
+        let beta = beta.clamp(self.beta_range.0, self.beta_range.1);
         let c2v = x.cbar / (2.0 * x.vt);
         let b2v = x.b / (2.0 * x.vt);
         let cn_arm = x.dx * x.cbar / x.b;

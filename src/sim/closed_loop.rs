@@ -78,7 +78,10 @@ pub struct ClosedLoop<S: Schedule> {
     pub schedule: S,
 }
 
-fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64) -> Measurements {
+/// The controller's measurements at a stage; `share_aero`: the plant flies the controller's own
+/// aerodynamic model, so its evaluation at the (noise-free, identical) measured state is passed
+/// on instead of being computed a second time ([`Measurements::aero`]).
+fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64, share_aero: bool) -> Measurements {
     Measurements {
         signals: Measured {
             vt: x.vt,
@@ -97,6 +100,7 @@ fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64) -> Measurements
         beta_dot: eval.dx.beta,
         vt_dot: eval.dx.vt,
         h_dot: eval.dx.h,
+        aero: share_aero.then_some(eval.aero),
     }
 }
 
@@ -120,7 +124,12 @@ impl<S: Schedule> ClosedLoop<S> {
         } else {
             self.plant.evaluate_dynamics(&ps, &input)
         };
-        let meas = measurements(&ps, &eval, sched.thrust_n);
+        let share = self
+            .plant
+            .airframe
+            .aero
+            .same_as(&self.controller.airframe.aero);
+        let meas = measurements(&ps, &eval, sched.thrust_n, share);
         (ps, eval, sched, meas)
     }
 
