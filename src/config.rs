@@ -23,6 +23,10 @@ pub enum ConfigError {
         value: String,
         message: String,
     },
+    /// A table file of an airframe's aerodynamic data is malformed; the message names the
+    /// file, the row and the column (MODEL.md §4.6).
+    #[error("{0}")]
+    Table(String),
     /// The document parsed, but a value is out of its physical range.
     #[error("{file}: field `{field}` = {value}: {reason}")]
     Invalid {

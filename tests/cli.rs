@@ -1,21 +1,8 @@
 //! Black-box tests of the `flightbench` binary: outputs, JSON contract, exit codes.
 
-use std::process::{Command, Output};
+mod common;
 
-fn flightbench(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_flightbench"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::bin::{flightbench, stderr, stdout};
 
 #[test]
 fn trim_json_reports_the_model_md_check_values() {

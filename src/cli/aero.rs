@@ -37,10 +37,10 @@ pub struct AeroArgs {
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub r_rad_s: f64,
     /// Airspeed [m/s] (scales the damping terms).
-    #[arg(long, default_value_t = 150.0)]
+    #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
     pub vt_m_s: f64,
     /// Centre of gravity, fraction of the chord (table airframes; default the airframe's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub xcg_frac: Option<f64>,
     /// Print one JSON object with keys `cx, cy, cz, cl, cm, cn`.
     #[arg(long)]
@@ -91,7 +91,7 @@ pub fn run(args: &AeroArgs) -> anyhow::Result<i32> {
         match &mut af.aero {
             AeroModel::Tables(t) => t.x_cg_frac = x,
             AeroModel::Surrogate => anyhow::bail!(
-                "--xcg-frac: the surrogate's coefficients are about the actual CG (MODEL.md §4); \
+                "--xcg-frac = {x}: the surrogate's coefficients are about the actual CG (MODEL.md §4); \
                  only a table airframe has a data reference to transfer from"
             ),
         }

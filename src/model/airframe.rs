@@ -356,15 +356,7 @@ impl Airframe {
         let in_file = |e: TableError| -> ConfigError {
             match e {
                 TableError::Io { file: f, message } => ConfigError::Io { file: f, message },
-                other => ConfigError::Invalid {
-                    file: file.to_string(),
-                    field: String::from("aerodynamics"),
-                    value: a
-                        .tables
-                        .clone()
-                        .map_or_else(|| String::from("(files)"), |t| format!("\"{t}\"")),
-                    reason: other.to_string(),
-                },
+                other => ConfigError::Table(format!("{other} (aerodynamic tables of {file})")),
             }
         };
         let set = if a.files.is_empty() && a.tables.as_deref() == Some(BUILTIN_TABLES) {

@@ -65,3 +65,34 @@ pub fn run_metrics(name: &str, overrides: &[&str]) -> RunResult {
     let sc = Scenario::load(name, &ov).unwrap_or_else(|e| panic!("{name}: {e}"));
     run_scenario(&sc, &mut []).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
+
+/// Running the `flightbench` binary in black-box tests.
+pub mod bin {
+    use std::path::Path;
+    use std::process::{Command, Output};
+
+    /// Run the binary with `args`.
+    pub fn flightbench(args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_flightbench"))
+            .args(args)
+            .output()
+            .expect("binary runs")
+    }
+
+    /// Run the binary with `cwd` as its working directory.
+    pub fn flightbench_in(cwd: &Path, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_flightbench"))
+            .current_dir(cwd)
+            .args(args)
+            .output()
+            .expect("binary runs")
+    }
+
+    pub fn stdout(o: &Output) -> String {
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    }
+
+    pub fn stderr(o: &Output) -> String {
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    }
+}
