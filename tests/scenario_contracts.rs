@@ -209,3 +209,34 @@ fn a_diverging_run_reports_reason_and_time() {
     assert!(v["status"].as_str().unwrap().contains("diverged"));
     assert!(v["divergence"]["t_s"].as_f64().is_some());
 }
+
+#[test]
+fn an_override_reaches_one_field_of_a_section_the_document_leaves_out() {
+    // `--set` into a sub-table the built-in never writes keeps that table's other defaults
+    // (the document's defaults are filled before the overrides).
+    let base = Scenario::load("aoa-ncea", &[]).unwrap();
+    let sc = Scenario::load(
+        "aoa-ncea",
+        &[String::from("controller.reference_filter.wn_rad_s=2.0")],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let (f0, f) = (
+        base.spec.controller.reference_filter,
+        sc.spec.controller.reference_filter,
+    );
+    assert_eq!(f.wn_rad_s, 2.0);
+    assert_ne!(f0.wn_rad_s, 2.0);
+    assert_eq!(f.zeta, f0.zeta);
+    // Everything else is the document's.
+    let mut spec = sc.spec.clone();
+    spec.controller.reference_filter = f0;
+    assert_eq!(spec, base.spec);
+    // An override that completes nothing still reports a misspelt field.
+    let e = Scenario::load(
+        "aoa-ncea",
+        &[String::from("controller.reference_filter.wn=2.0")],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("controller.reference_filter.wn"), "{e}");
+}

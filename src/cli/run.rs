@@ -34,9 +34,11 @@ pub struct RunArgs {
 }
 
 pub fn list() -> anyhow::Result<i32> {
-    for name in Scenario::builtin_names() {
+    let names = Scenario::builtin_names();
+    let width = names.iter().map(|n| n.len()).max().unwrap_or(0);
+    for name in names {
         let sc = Scenario::load(name, &[])?;
-        println!("{name:<18} {}", sc.spec.description);
+        println!("{name:<width$}  {}", sc.spec.description);
     }
     Ok(0)
 }

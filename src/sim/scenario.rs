@@ -410,6 +410,23 @@ fn resolve_table(
     Ok(merged)
 }
 
+/// Before `--set` overrides, write out every section the document leaves to its defaults, so that
+/// an override can reach one field of a section the document never mentions
+/// (`--set controller.reference_filter.wn_rad_s=2` on a scenario without that table keeps the
+/// default `zeta`). The document as parsed is re-serialised, which changes no value; a document
+/// that does not parse yet (an override may complete it) is left as it is.
+fn fill_defaults(table: &mut toml::Table, overrides: &[String]) {
+    if overrides.is_empty() {
+        return;
+    }
+    let Ok(spec) = toml::Value::Table(table.clone()).try_into::<ScenarioSpec>() else {
+        return;
+    };
+    if let Ok(full) = toml::Table::try_from(&spec) {
+        *table = full;
+    }
+}
+
 /// Apply `path=value` overrides (`controller.a2=[6.3, 6.3, 6.3]`); the value is TOML.
 pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<(), ConfigError> {
     for o in overrides {
@@ -502,6 +519,7 @@ impl Scenario {
         if let Some(text) = builtin_text(name_or_path) {
             let file = format!("<built-in scenario {name_or_path}>");
             let mut table = resolve_table(&file, text, None, 0)?;
+            fill_defaults(&mut table, overrides);
             apply_overrides(&mut table, overrides)?;
             return Self::from_table(&file, table, None);
         }
@@ -518,6 +536,7 @@ impl Scenario {
             message: e.to_string(),
         })?;
         let mut table = resolve_table(&file, &text, path.parent(), 0)?;
+        fill_defaults(&mut table, overrides);
         apply_overrides(&mut table, overrides)?;
         Self::from_table(&file, table, path.parent())
     }
