@@ -933,3 +933,84 @@ fn f16_closed_loop_aoa_ncea_stays_exactly_symmetric() {
         "{alpha_span:?}"
     );
 }
+
+/// The closed loop passes the controller the plant's values of functions of the (noise-free)
+/// measurements — trigonometry, atmosphere and, when the plant flies the controller's very
+/// model, the aerodynamic build-up (MODEL.md §4.6). This must be a saved evaluation, never a
+/// different number: along a flown trajectory, on both airframes, the controller's signals and
+/// state derivative with the shared values equal those it computes itself, bit for bit.
+#[test]
+fn shared_evaluations_change_no_bit_of_the_controller() {
+    use flightbench::control::controller::Measurements;
+    use flightbench::control::layout::{N_CTRL, U_C};
+    use flightbench::control::regressors::{Measured, Shared};
+    use flightbench::model::plant::{PlantInput, PlantState, N_PLANT};
+    use flightbench::sim::closed_loop::Schedule;
+    use flightbench::sim::rk4_step;
+    use flightbench::sim::scenario::Scenario;
+    for name in ["herbst-case1", "f16-herbst-case1"] {
+        let built = Scenario::load(name, &[]).unwrap().build().unwrap();
+        let cl = &built.closed_loop;
+        assert!(cl.plant.airframe.aero.same_as(&cl.controller.airframe.aero));
+        let mut x = built.x0;
+        let h = built.step_s;
+        let mut checked = 0;
+        for k in 0..2400 {
+            let t = k as f64 * h;
+            if k % 200 == 0 {
+                let ps = PlantState::from_slice(&x[..N_PLANT]);
+                let sched = cl.schedule.at(t);
+                let mut u_c = [0.0; 7];
+                u_c.copy_from_slice(&x[N_PLANT + U_C..N_PLANT + U_C + 7]);
+                let eval = cl.plant.evaluate(
+                    &ps,
+                    &PlantInput {
+                        u_c,
+                        thrust_n: sched.thrust_n,
+                    },
+                );
+                let signals = Measured {
+                    vt: ps.vt,
+                    alpha: ps.alpha,
+                    beta: ps.beta,
+                    p: ps.p,
+                    q: ps.q,
+                    r: ps.r,
+                    quat: ps.quat,
+                    h: ps.h,
+                    thrust_n: sched.thrust_n,
+                    delta: ps.delta,
+                };
+                let own = Measurements {
+                    signals,
+                    alpha_dot: eval.dx.alpha,
+                    beta_dot: eval.dx.beta,
+                    vt_dot: eval.dx.vt,
+                    h_dot: eval.dx.h,
+                    shared: None,
+                };
+                let shared = Measurements {
+                    shared: Some(Shared {
+                        trig: eval.trig,
+                        air: eval.air,
+                        aero: Some(eval.aero),
+                    }),
+                    ..own
+                };
+                let xc = &x[N_PLANT..];
+                let (mut d1, mut d2) = ([0.0; N_CTRL], [0.0; N_CTRL]);
+                let a = cl
+                    .controller
+                    .evaluate(&own, &sched.commands, xc, Some(&mut d1));
+                let b = cl
+                    .controller
+                    .evaluate(&shared, &sched.commands, xc, Some(&mut d2));
+                assert_eq!(a, b, "{name} at t = {t}");
+                assert_eq!(d1, d2, "{name} at t = {t}");
+                checked += 1;
+            }
+            rk4_step(cl, t, &mut x, h);
+        }
+        assert_eq!(checked, 12);
+    }
+}

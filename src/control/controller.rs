@@ -11,8 +11,7 @@
 use super::config::{ControllerConfig, Scheme};
 use super::filters::{LimitedCommandFilter, SecondOrderFilter};
 use super::layout::*;
-use super::regressors::{self, Measured, ModelFunctions};
-use crate::model::aerodynamics::AeroEval;
+use super::regressors::{self, Measured, ModelFunctions, Shared};
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::effectiveness::{self, ActVector};
 use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
@@ -29,12 +28,13 @@ pub struct Measurements {
     pub beta_dot: f64,
     pub vt_dot: f64,
     pub h_dot: f64,
-    /// The controller's own nominal aerodynamic model (MODEL.md §4.6) already evaluated at
-    /// these measurements, when the closed loop has it: in this noise-free simulation the
-    /// measured state is the plant's, so when the plant flies the very model the controller
-    /// assumes (no `[aero]` or CG variation) the plant's evaluation *is* the controller's —
-    /// sharing it saves an evaluation and changes no bit. `None`: the controller evaluates it.
-    pub aero: Option<AeroEval>,
+    /// Functions of these measurements the closed loop has already computed (trigonometry of
+    /// alpha and beta, the atmosphere at h, and — when the plant flies the very aerodynamic
+    /// model the controller assumes, no `[aero]` or CG variation — that model, MODEL.md §4.6):
+    /// in this noise-free simulation the measured state is the plant's, so the plant's values
+    /// *are* the controller's; sharing them saves the work and changes no bit. `None`: the
+    /// controller computes them.
+    pub shared: Option<Shared>,
 }
 
 /// Raw commands of the scenario (MODEL.md §8) [rad, rad/s].
@@ -140,7 +140,7 @@ impl Controller {
         let _ = cmd;
         let mut xc = [0.0; N_CTRL];
         let m = &meas.signals;
-        let mf = regressors::evaluate_with(&self.airframe, m, meas.aero.as_ref());
+        let mf = regressors::evaluate_with(&self.airframe, m, meas.shared.as_ref());
         xc[SIGMA_HAT] = m.alpha;
         xc[SIGMA_HAT + 1] = m.beta;
         for i in 0..3 {
@@ -207,7 +207,7 @@ impl Controller {
         debug_assert_eq!(xc.len(), N_CTRL);
         let cfg = &self.config;
         let m = &meas.signals;
-        let mf = regressors::evaluate_with(&self.airframe, m, meas.aero.as_ref());
+        let mf = regressors::evaluate_with(&self.airframe, m, meas.shared.as_ref());
         let sigma = Vector2::new(m.alpha, m.beta);
         let omega = mf.omega;
         let omega_bar = Vector2::new(omega[1], omega[2]);

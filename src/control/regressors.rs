@@ -86,14 +86,30 @@ pub fn evaluate(af: &Airframe, m: &Measured) -> ModelFunctions {
     evaluate_with(af, m, None)
 }
 
-/// [`evaluate`] with the airframe's aerodynamic model already evaluated at `m` (the seam of
-/// MODEL.md §4.6: `af.aerodynamics(alpha, beta, Vt, p, q, r, [da, de, dr])`), if available.
+/// Pure functions of the measured signals that the closed loop has already computed at exactly
+/// these values (the plant evaluates them at its state, which a noise-free measurement equals):
+/// passing them on saves the work and changes no bit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shared {
+    /// `Trig::new(alpha, beta)`.
+    pub trig: aero::Trig,
+    /// `atmosphere::air(h)`.
+    pub air: atmosphere::Air,
+    /// The airframe's aerodynamic model at `(alpha, beta, Vt, p, q, r, [da, de, dr])` (MODEL.md
+    /// §4.6), when the plant flies the controller's very model.
+    pub aero: Option<AeroEval>,
+}
+
+/// [`evaluate`] with the quantities of [`Shared`] already computed at `m`, if available.
 #[inline]
-pub fn evaluate_with(af: &Airframe, m: &Measured, aero: Option<&AeroEval>) -> ModelFunctions {
+pub fn evaluate_with(af: &Airframe, m: &Measured, shared: Option<&Shared>) -> ModelFunctions {
     let c = &af.inertia;
     let mass = af.mass_kg;
     let vt = m.vt;
-    let tr = aero::Trig::new(m.alpha, m.beta);
+    let tr = match shared {
+        Some(s) => s.trig,
+        None => aero::Trig::new(m.alpha, m.beta),
+    };
     let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
     let tb = sb / cb;
     let [da, de, dr, dyl, dyr, dzl, dzr] = m.delta;
@@ -101,14 +117,17 @@ pub fn evaluate_with(af: &Airframe, m: &Measured, aero: Option<&AeroEval>) -> Mo
     let ps = p * ca + r * sa;
     let rs = -p * sa + r * ca;
 
-    let air = atmosphere::air(m.h);
+    let air = match shared {
+        Some(s) => s.air,
+        None => atmosphere::air(m.h),
+    };
     let qbar = 0.5 * air.density_kg_m3 * vt * vt;
     let qs_n = qbar * af.s;
     let k = qs_n / (mass * vt);
 
     // The nominal aircraft's aerodynamics at the measured state and deflections, through the
     // seam (§4.6): `total` for the known force, `bar` for f2, `control` for G2.
-    let ae = match aero {
+    let ae = match shared.and_then(|s| s.aero.as_ref()) {
         Some(a) => *a,
         None => af.aerodynamics(&tr, vt, p, q, r, [da, de, dr]),
     };

@@ -257,6 +257,8 @@ pub struct PlantEval {
     /// The aerodynamic model's evaluation at this state and these deflections (§4.6), before
     /// eta and dC.
     pub aero: AeroEval,
+    /// Sines and cosines of alpha and beta.
+    pub trig: Trig,
     /// Unsteady coefficients at this alpha (§4.5).
     pub unsteady: UnsteadyCoefficients,
     /// Total body-axis coefficients `[CX, CY, CZ, Cl, Cm, Cn]` (§4.3).
@@ -510,6 +512,7 @@ impl Plant {
             control: cd,
             aero_exit: ae.exit,
             aero: ae,
+            trig: tr,
             unsteady,
             coeffs,
             aero_force,

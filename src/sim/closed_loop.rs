@@ -10,7 +10,7 @@ use super::open_loop::renormalise_quaternion;
 use super::system::System;
 use crate::control::controller::{Commands, Controller, ControllerSignals, Measurements};
 use crate::control::layout::{N_CTRL, U_C};
-use crate::control::regressors::Measured;
+use crate::control::regressors::{Measured, Shared};
 use crate::model::airframe::N_ACT;
 use crate::model::plant::{Plant, PlantEval, PlantInput, PlantState, N_PLANT, STATE_NAMES};
 use nalgebra::{SVector, Vector3};
@@ -78,9 +78,9 @@ pub struct ClosedLoop<S: Schedule> {
     pub schedule: S,
 }
 
-/// The controller's measurements at a stage; `share_aero`: the plant flies the controller's own
-/// aerodynamic model, so its evaluation at the (noise-free, identical) measured state is passed
-/// on instead of being computed a second time ([`Measurements::aero`]).
+/// The controller's measurements at a stage, with the plant's values of the functions of them
+/// the controller would compute again ([`Measurements::shared`]); `share_aero`: the plant flies
+/// the controller's own aerodynamic model, so its evaluation is passed on too.
 fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64, share_aero: bool) -> Measurements {
     Measurements {
         signals: Measured {
@@ -100,7 +100,11 @@ fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64, share_aero: boo
         beta_dot: eval.dx.beta,
         vt_dot: eval.dx.vt,
         h_dot: eval.dx.h,
-        aero: share_aero.then_some(eval.aero),
+        shared: Some(Shared {
+            trig: eval.trig,
+            air: eval.air,
+            aero: share_aero.then_some(eval.aero),
+        }),
     }
 }
 
