@@ -22,21 +22,6 @@ fn f16() -> Airframe {
     Airframe::load("f16-tp1538", None).unwrap()
 }
 
-/// SplitMix64, so the "random" states are reproducible.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 /// Is `x` [deg] at least `margin` away from every δh breakpoint of the data?
 fn inside_dh_segment(x_deg: f64, margin: f64) -> bool {
     [-25.0, -10.0, 0.0, 10.0, 25.0]
@@ -128,18 +113,7 @@ fn control_derivatives_equal_finite_differences_of_the_tables() {
 // Plant against the controller's model.
 
 fn measured(x: &PlantState, u: &PlantInput) -> Measured {
-    Measured {
-        vt: x.vt,
-        alpha: x.alpha,
-        beta: x.beta,
-        p: x.p,
-        q: x.q,
-        r: x.r,
-        quat: x.quat,
-        h: x.h,
-        thrust_n: u.thrust_n,
-        delta: x.delta,
-    }
+    Measured::of_plant(x, u.thrust_n)
 }
 
 fn random_f16_case(af: &Airframe, rng: &mut Rng) -> (Plant, PlantState, PlantInput) {
@@ -203,7 +177,7 @@ fn plant_rows_decompose_exactly_into_the_controller_model_on_the_f16() {
     for _ in 0..400 {
         let (plant, x, u) = random_f16_case(&af, &mut rng);
         let ev = plant.evaluate(&x, &u);
-        assert!(ev.aero_exit.inside(), "{}", ev.aero_exit.describe());
+        assert!(ev.aero.exit.inside(), "{}", ev.aero.exit.describe());
         let mf = regressors::evaluate(&plant.airframe, &measured(&x, &u));
         let eta = SVector::<f64, 5>::from_column_slice(&x.eta);
         let theta1 = plant.uncertainty.theta1();
@@ -942,10 +916,8 @@ fn f16_closed_loop_aoa_ncea_stays_exactly_symmetric() {
 #[test]
 fn shared_evaluations_change_no_bit_of_the_controller() {
     use flightbench::control::controller::Measurements;
-    use flightbench::control::layout::{N_CTRL, U_C};
-    use flightbench::control::regressors::{Measured, Shared};
-    use flightbench::model::plant::{PlantInput, PlantState, N_PLANT};
-    use flightbench::sim::closed_loop::Schedule;
+    use flightbench::control::layout::N_CTRL;
+    use flightbench::model::plant::N_PLANT;
     use flightbench::sim::rk4_step;
     use flightbench::sim::scenario::Scenario;
     for name in ["herbst-case1", "f16-herbst-case1"] {
@@ -958,53 +930,22 @@ fn shared_evaluations_change_no_bit_of_the_controller() {
         for k in 0..2400 {
             let t = k as f64 * h;
             if k % 200 == 0 {
-                let ps = PlantState::from_slice(&x[..N_PLANT]);
-                let sched = cl.schedule.at(t);
-                let mut u_c = [0.0; 7];
-                u_c.copy_from_slice(&x[N_PLANT + U_C..N_PLANT + U_C + 7]);
-                let eval = cl.plant.evaluate(
-                    &ps,
-                    &PlantInput {
-                        u_c,
-                        thrust_n: sched.thrust_n,
-                    },
+                let (shared, commands) = cl.controller_inputs(t, &x);
+                let shared_aero = shared.shared.and_then(|s| s.aero);
+                assert!(
+                    shared_aero.is_some(),
+                    "{name}: the aerodynamics are not shared"
                 );
-                let signals = Measured {
-                    vt: ps.vt,
-                    alpha: ps.alpha,
-                    beta: ps.beta,
-                    p: ps.p,
-                    q: ps.q,
-                    r: ps.r,
-                    quat: ps.quat,
-                    h: ps.h,
-                    thrust_n: sched.thrust_n,
-                    delta: ps.delta,
-                };
                 let own = Measurements {
-                    signals,
-                    alpha_dot: eval.dx.alpha,
-                    beta_dot: eval.dx.beta,
-                    vt_dot: eval.dx.vt,
-                    h_dot: eval.dx.h,
                     shared: None,
-                };
-                let shared = Measurements {
-                    shared: Some(Shared {
-                        trig: eval.trig,
-                        air: eval.air,
-                        aero: Some(eval.aero),
-                    }),
-                    ..own
+                    ..shared
                 };
                 let xc = &x[N_PLANT..];
                 let (mut d1, mut d2) = ([0.0; N_CTRL], [0.0; N_CTRL]);
-                let a = cl
-                    .controller
-                    .evaluate(&own, &sched.commands, xc, Some(&mut d1));
+                let a = cl.controller.evaluate(&own, &commands, xc, Some(&mut d1));
                 let b = cl
                     .controller
-                    .evaluate(&shared, &sched.commands, xc, Some(&mut d2));
+                    .evaluate(&shared, &commands, xc, Some(&mut d2));
                 assert_eq!(a, b, "{name} at t = {t}");
                 assert_eq!(d1, d2, "{name} at t = {t}");
                 checked += 1;

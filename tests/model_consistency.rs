@@ -8,21 +8,6 @@ use flightbench::model::plant::euler_to_quat;
 use flightbench::model::{propulsion, Airframe, Plant, PlantInput, PlantState, Uncertainty};
 use nalgebra::{SVector, Vector2, Vector3};
 
-/// A small deterministic generator (SplitMix64) so the "random" states are reproducible.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 fn random_case(rng: &mut Rng) -> (Plant, PlantState, PlantInput) {
     let dc = Uncertainty {
         d_cx: rng.range(-0.05, 0.05),
@@ -67,18 +52,7 @@ fn random_case(rng: &mut Rng) -> (Plant, PlantState, PlantInput) {
 }
 
 fn measured(x: &PlantState, u: &PlantInput) -> Measured {
-    Measured {
-        vt: x.vt,
-        alpha: x.alpha,
-        beta: x.beta,
-        p: x.p,
-        q: x.q,
-        r: x.r,
-        quat: x.quat,
-        h: x.h,
-        thrust_n: u.thrust_n,
-        delta: x.delta,
-    }
+    Measured::of_plant(x, u.thrust_n)
 }
 
 /// §2.6: `sigma_dot = f1 + W1 eta + G1 omega_bar + D1 theta1` exactly, and

@@ -189,8 +189,13 @@ fn herbst_run_round_trips_bit_for_bit() {
     let af = sc.airframe.clone();
     let truth = sc.spec.uncertainty;
     let moments = move |f: &Frame, u: &[f64; 7]| {
-        MomentEffectiveness::new(&af, f.plant.qs_n, f.scheduled.thrust_n, &f.plant.control)
-            .moments(u)
+        MomentEffectiveness::new(
+            &af,
+            f.plant.qs_n,
+            f.scheduled.thrust_n,
+            &f.plant.aero.control,
+        )
+        .moments(u)
     };
     type Get = Box<dyn Fn(&Frame) -> f64>;
     let m2 = moments.clone();
@@ -227,10 +232,10 @@ fn herbst_run_round_trips_bit_for_bit() {
             Box::new(|f| f.plant.ned_velocity[2]),
         ),
         ("/plant/aero.cm", Box::new(|f| f.plant.coeffs[4])),
-        ("/plant/aero.cz_bar", Box::new(|f| f.plant.nominal.cz)),
+        ("/plant/aero.cz_bar", Box::new(|f| f.plant.aero.bar.cz)),
         (
             "/plant/aero.cl_da_per_rad",
-            Box::new(|f| f.plant.control.cl_da),
+            Box::new(|f| f.plant.aero.control.cl_da),
         ),
         (
             "/plant/aero.true_eta_dot_per_s[3]",

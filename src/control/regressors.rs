@@ -11,6 +11,7 @@ use crate::model::aerodynamics::AeroEval;
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::atmosphere::{self, G0};
 use crate::model::effectiveness::{self, G2Matrix};
+use crate::model::plant::PlantState;
 use crate::model::propulsion;
 use crate::model::unsteady::N_ETA;
 use nalgebra::{Matrix2x3, Matrix3, SMatrix, Vector2, Vector3};
@@ -37,6 +38,25 @@ pub struct Measured {
     pub thrust_n: f64,
     /// Measured actuator positions [rad].
     pub delta: [f64; N_ACT],
+}
+
+impl Measured {
+    /// The measurements of a plant state in this noise-free simulation (MODEL.md §5, §5.9): the
+    /// state itself, with the thrust per engine `thrust_n`.
+    pub fn of_plant(x: &PlantState, thrust_n: f64) -> Self {
+        Self {
+            vt: x.vt,
+            alpha: x.alpha,
+            beta: x.beta,
+            p: x.p,
+            q: x.q,
+            r: x.r,
+            quat: x.quat,
+            h: x.h,
+            thrust_n,
+            delta: x.delta,
+        }
+    }
 }
 
 /// The model functions at one instant.

@@ -364,14 +364,7 @@ impl Airframe {
         } else {
             let mut files: Vec<TableFile> = match a.tables.as_deref() {
                 None => Vec::new(),
-                Some(BUILTIN_TABLES) => super::tables::BUILTIN_TABLE_FILES
-                    .iter()
-                    .map(|(n, t)| TableFile {
-                        name: (*n).to_string(),
-                        file: format!("<built-in {BUILTIN_TABLES}>/{n}.csv"),
-                        text: (*t).to_string(),
-                    })
-                    .collect(),
+                Some(BUILTIN_TABLES) => TableSet::builtin_files(),
                 Some(d) => {
                     let path = resolve(Path::new(d));
                     if !path.is_dir() {

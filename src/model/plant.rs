@@ -9,12 +9,11 @@
 //! offsets `dC` (theta1, theta2), unsteady-model variations — are fixed for a run.
 
 use super::actuators;
-use super::aero::{ControlDerivatives, NominalCoefficients, Trig};
+use super::aero::Trig;
 use super::aerodynamics::AeroEval;
 use super::airframe::{Airframe, N_ACT};
 use super::atmosphere::{self, Air, G0};
 use super::propulsion;
-use super::tables::GridExit;
 use super::unsteady::{self, UnsteadyCoefficients, UnsteadyVariation, N_ETA};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -246,16 +245,10 @@ pub struct PlantEval {
     /// `QS = Qbar S` [N].
     pub qs_n: f64,
     pub mach: f64,
-    /// Drift ("bar") coefficients: the model's coefficients minus the surface terms
-    /// (§4.1–4.2 for the surrogate; `total − (∂C/∂δ) δ` for tables, §4.6).
-    pub nominal: NominalCoefficients,
-    /// Control derivatives at this state and these deflections (§4.4, §4.6).
-    pub control: ControlDerivatives,
-    /// Which table edges the aerodynamic lookups were clamped at (§4.6; always inside for the
-    /// surrogate).
-    pub aero_exit: GridExit,
     /// The aerodynamic model's evaluation at this state and these deflections (§4.6), before
-    /// eta and dC.
+    /// eta and dC: the coefficients, the drift ("bar") part (§4.1–4.2 for the surrogate,
+    /// `total − (∂C/∂δ) δ` for tables), the control derivatives (§4.4, §4.6) and the table
+    /// edges the lookups were clamped at (always inside for the surrogate).
     pub aero: AeroEval,
     /// Sines and cosines of alpha and beta.
     pub trig: Trig,
@@ -406,7 +399,7 @@ impl Plant {
         // Aerodynamics (§4.1–4.4 surrogate or §4.6 tables, through the seam) with the unsteady
         // states and the true uncertainty (§4.3).
         let ae = af.aerodynamics(&tr, vt, x.p, x.q, x.r, [da, de, dr]);
-        let (nominal, cd, t) = (ae.bar, ae.control, ae.total);
+        let t = ae.total;
         let eta = &x.eta;
         let coeffs = [
             t[0] + dc.d_cx,
@@ -508,9 +501,6 @@ impl Plant {
             qbar,
             qs_n,
             mach: vt / air.speed_of_sound_m_s,
-            nominal,
-            control: cd,
-            aero_exit: ae.exit,
             aero: ae,
             trig: tr,
             unsteady,

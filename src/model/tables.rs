@@ -226,8 +226,7 @@ const MAX_SLOTS: usize = 64;
 #[derive(Debug, Clone, PartialEq)]
 struct Increment {
     t: Ref2,
-    at_deg: f64,
-    /// `1 / at_deg`.
+    /// `1 /` the deflection it was measured at [1/deg].
     per_deg: f64,
 }
 
@@ -312,6 +311,15 @@ pub struct TableFile {
     /// File as named in errors.
     pub file: String,
     pub text: String,
+}
+
+/// The range inside every axis of `axes` (their breakpoint ranges intersected).
+fn common_range(axes: &[Axis]) -> (f64, f64) {
+    axes.iter()
+        .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), a| {
+            let (l, h) = a.range();
+            (lo.max(l), hi.min(h))
+        })
 }
 
 fn intern(list: &mut Vec<Axis>, axis: &Axis, file: &str) -> Result<usize, TableError> {
@@ -429,17 +437,19 @@ fn check_axis1(f: &TableFile, t: &Table1, want: &str) -> Result<(), TableError> 
 impl TableSet {
     /// The built-in TP-1538 set.
     pub fn builtin() -> Result<Self, TableError> {
-        Self::from_files(
-            &format!("built-in {BUILTIN_TABLES}"),
-            BUILTIN_TABLE_FILES
-                .iter()
-                .map(|(n, t)| TableFile {
-                    name: (*n).to_string(),
-                    file: format!("<built-in {BUILTIN_TABLES}>/{n}.csv"),
-                    text: (*t).to_string(),
-                })
-                .collect(),
-        )
+        Self::from_files(&format!("built-in {BUILTIN_TABLES}"), Self::builtin_files())
+    }
+
+    /// The files of the built-in set, named as errors show them.
+    pub fn builtin_files() -> Vec<TableFile> {
+        BUILTIN_TABLE_FILES
+            .iter()
+            .map(|(n, t)| TableFile {
+                name: (*n).to_string(),
+                file: format!("<built-in {BUILTIN_TABLES}>/{n}.csv"),
+                text: (*t).to_string(),
+            })
+            .collect()
     }
 
     /// The table files of a directory: every `*.csv` in it (other files are ignored).
@@ -649,7 +659,6 @@ impl TableSet {
                 i.ok_or_else(|| missing(format!("`{}_<deflection deg>`", INCREMENTS[k])))?;
             incs.push(Increment {
                 t: r2((&mut alpha_axes, &mut beta_axes), &f, t)?,
-                at_deg: at,
                 per_deg: 1.0 / at,
             });
         }
@@ -672,13 +681,7 @@ impl TableSet {
                 .map_err(|_| TableError::table(source, "internal: wrong table count"))
         }
         let [cl0, cn0]: [Ref2; 2] = into(source, bases)?;
-        let beta_range =
-            beta_axes
-                .iter()
-                .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), a| {
-                    let (l, h) = a.range();
-                    (lo.max(l), hi.min(h))
-                });
+        let beta_range = common_range(&beta_axes);
         let mut set = Self {
             source: source.to_string(),
             digest,
@@ -779,14 +782,11 @@ impl TableSet {
     /// The breakpoint ranges of the grid: `(alpha, beta, dh)`, each the intersection over the
     /// tables (the region where no lookup clamps).
     pub fn ranges(&self) -> [(f64, f64); 3] {
-        let r = |axes: &[Axis]| {
-            axes.iter()
-                .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), a| {
-                    let (l, h) = a.range();
-                    (lo.max(l), hi.min(h))
-                })
-        };
-        [r(&self.alpha_axes), r(&self.beta_axes), r(&self.dh_axes)]
+        [
+            common_range(&self.alpha_axes),
+            common_range(&self.beta_axes),
+            common_range(&self.dh_axes),
+        ]
     }
 }
 
@@ -941,6 +941,38 @@ impl TableSet {
                 ],
             ],
             exit,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The term indices of the build-up (`term::*`, the family lists) and the names users write
+    /// (`TERMS`) are one order: a scale on `cm_q` must reach the Cmq table.
+    #[test]
+    fn term_names_follow_the_table_families() {
+        let mut families: Vec<&str> = STACKS.to_vec();
+        families.push("cy");
+        families.extend(INCREMENTS);
+        families.extend(DAMPING);
+        families.extend(EXTRAS);
+        families.push("eta_delta_h");
+        assert_eq!(families, TERMS);
+        for (k, name) in [
+            (term::CX, "cx"),
+            (term::CZ, "cz"),
+            (term::CM, "cm"),
+            (term::CL, "cl"),
+            (term::CN, "cn"),
+            (term::CY, "cy"),
+            (term::CY_DA, "cy_da"),
+            (term::DAMPING, "cx_q"),
+            (term::DELTA_CM, "delta_cm"),
+            (term::ETA, "eta_delta_h"),
+        ] {
+            assert_eq!(TERMS[k], name);
         }
     }
 }

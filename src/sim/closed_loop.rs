@@ -76,6 +76,22 @@ pub struct ClosedLoop<S: Schedule> {
     pub plant: Plant,
     pub controller: Controller,
     pub schedule: S,
+    /// Does the plant fly the controller's very aerodynamic model (decided once, in
+    /// [`ClosedLoop::new`])? Then the plant's evaluation is passed on to the controller.
+    share_aero: bool,
+}
+
+impl<S: Schedule> ClosedLoop<S> {
+    /// The closed loop of a plant, a controller and a schedule.
+    pub fn new(plant: Plant, controller: Controller, schedule: S) -> Self {
+        let share_aero = plant.airframe.aero.same_as(&controller.airframe.aero);
+        Self {
+            plant,
+            controller,
+            schedule,
+            share_aero,
+        }
+    }
 }
 
 /// The controller's measurements at a stage, with the plant's values of the functions of them
@@ -83,18 +99,7 @@ pub struct ClosedLoop<S: Schedule> {
 /// the controller's own aerodynamic model, so its evaluation is passed on too.
 fn measurements(x: &PlantState, eval: &PlantEval, thrust_n: f64, share_aero: bool) -> Measurements {
     Measurements {
-        signals: Measured {
-            vt: x.vt,
-            alpha: x.alpha,
-            beta: x.beta,
-            p: x.p,
-            q: x.q,
-            r: x.r,
-            quat: x.quat,
-            h: x.h,
-            thrust_n,
-            delta: x.delta,
-        },
+        signals: Measured::of_plant(x, thrust_n),
         // §5.9: the true plant derivative at this stage (air data + accelerometers, noise-free).
         alpha_dot: eval.dx.alpha,
         beta_dot: eval.dx.beta,
@@ -128,13 +133,24 @@ impl<S: Schedule> ClosedLoop<S> {
         } else {
             self.plant.evaluate_dynamics(&ps, &input)
         };
-        let share = self
-            .plant
-            .airframe
-            .aero
-            .same_as(&self.controller.airframe.aero);
-        let meas = measurements(&ps, &eval, sched.thrust_n, share);
+        debug_assert_eq!(
+            self.share_aero,
+            self.plant
+                .airframe
+                .aero
+                .same_as(&self.controller.airframe.aero),
+            "the plant or the controller changed its aerodynamic model after ClosedLoop::new"
+        );
+        let meas = measurements(&ps, &eval, sched.thrust_n, self.share_aero);
         (ps, eval, sched, meas)
+    }
+
+    /// What the controller is given at `(t, x)`: its measurements, with the plant's values of
+    /// the functions of them it would compute again ([`Measurements::shared`]), and the
+    /// commands.
+    pub fn controller_inputs(&self, t: f64, x: &[f64]) -> (Measurements, Commands) {
+        let (_, _, sched, meas) = self.plant_part(t, x, false);
+        (meas, sched.commands)
     }
 
     /// Initial closed-loop state from the plant's initial (trim) state (MODEL.md §5.7, A11).

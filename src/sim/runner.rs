@@ -53,7 +53,7 @@ pub fn metric_sample(frame: &Frame, af: &Airframe) -> MetricSample {
         af,
         frame.plant.qs_n,
         frame.scheduled.thrust_n,
-        &frame.plant.control,
+        &frame.plant.aero.control,
     );
     MetricSample {
         t_s: frame.t_s,
@@ -78,7 +78,7 @@ pub fn metric_sample(frame: &Frame, af: &Airframe) -> MetricSample {
         chi_rad: frame.plant.chi,
         vt_m_s: x.vt,
         qbar_pa: frame.plant.qbar,
-        outside_tables: !frame.plant.aero_exit.inside(),
+        outside_tables: !frame.plant.aero.exit.inside(),
     }
 }
 

@@ -663,11 +663,11 @@ impl Scenario {
                 )
                 .into());
         }
-        let closed_loop = ClosedLoop {
+        let closed_loop = ClosedLoop::new(
             plant,
-            controller: Controller::new(spec.controller, self.airframe.clone()),
+            Controller::new(spec.controller, self.airframe.clone()),
             schedule,
-        };
+        );
         let x0 = closed_loop.initial_state(&trim.state);
         Ok(BuiltScenario {
             closed_loop,

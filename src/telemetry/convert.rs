@@ -178,14 +178,14 @@ impl StepMessages {
 
         let a = &mut self.plant_aero;
         [a.cx, a.cy, a.cz, a.cl, a.cm, a.cn] = e.coeffs;
-        let n = &e.nominal;
+        let n = &e.aero.bar;
         a.cx_bar = n.cx;
         a.cy_bar = n.cy;
         a.cz_bar = n.cz;
         a.cl_bar = n.cl;
         a.cm_bar = n.cm;
         a.cn_bar = n.cn;
-        let c = &e.control;
+        let c = &e.aero.control;
         a.cy_da_per_rad = c.cy_da;
         a.cy_dr_per_rad = c.cy_dr;
         a.cz_de_per_rad = c.cz_de;
@@ -204,7 +204,7 @@ impl StepMessages {
         a.cm_da_per_rad = c.cm_da;
         a.cm_dr_per_rad = c.cm_dr;
         a.cn_de_per_rad = c.cn_de;
-        a.outside_tables_flags = u32::from(e.aero_exit.0);
+        a.outside_tables_flags = u32::from(e.aero.exit.0);
         set(&mut a.unsteady_a_per_rad, &e.unsteady.a);
         a.unsteady_b_per_s = e.unsteady.b;
         set(&mut a.true_eta, &x.eta);
@@ -307,7 +307,7 @@ impl StepMessages {
             af,
             frame.plant.qs_n,
             frame.scheduled.thrust_n,
-            &frame.plant.control,
+            &frame.plant.aero.control,
         );
         [b.lc_nm, b.mc_nm, b.nc_nm] = eff.moments(&c.u_c);
         set(&mut b.moment_ud_nm, &eff.moments(&c.u_d));

@@ -421,7 +421,7 @@ impl<W: Write + Seek> McapSink<W> {
             };
             self.event(ns, level, text)?;
         }
-        let exit = frame.plant.aero_exit;
+        let exit = frame.plant.aero.exit;
         if exit != self.events.outside_tables {
             let was = self.events.outside_tables;
             self.events.outside_tables = exit;
