@@ -14,11 +14,13 @@
 //! ```
 
 pub mod campaign;
+pub mod clobber;
 pub mod config;
 pub mod control;
 pub mod golden;
 pub mod metrics;
 pub mod model;
 pub mod paper;
+pub mod signals;
 pub mod sim;
 pub mod telemetry;

@@ -7,6 +7,7 @@ mod cli;
 use clap::Parser;
 
 fn main() {
+    flightbench::signals::default_sigpipe();
     let parsed = match cli::Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -2,12 +2,11 @@
 
 use anyhow::Context as _;
 use flightbench::metrics::MetricReport;
+use flightbench::signals::Interrupt;
 use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -51,9 +50,9 @@ pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
 
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     let sc = Scenario::load(&args.scenario, &args.overrides)?;
-    let result = match &args.mcap {
+    let (result, signal_code) = match &args.mcap {
         Some(path) => run_logged(&sc, path, args.force, args.mcap_every)?,
-        None => run_scenario(&sc, &mut [])?,
+        None => (run_scenario(&sc, &mut [])?, None),
     };
     if args.json {
         let mut v = json_view(&result);
@@ -62,12 +61,18 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     } else {
         print_table(&result, &sc.airframe.name);
     }
-    Ok(if result.is_ok() { 0 } else { 1 })
+    Ok(signal_code.unwrap_or(if result.is_ok() { 0 } else { 1 }))
 }
 
 /// Run with every channel logged to `path`. Ctrl-C ends the run early as an interrupted run;
-/// the file is finished in every case and names how the run ended.
-fn run_logged(sc: &Scenario, path: &Path, force: bool, every: u64) -> anyhow::Result<RunResult> {
+/// the file is finished in every case and names how the run ended. The second value is the exit
+/// code of a run stopped by a signal (128 + its number).
+fn run_logged(
+    sc: &Scenario,
+    path: &Path,
+    force: bool,
+    every: u64,
+) -> anyhow::Result<(RunResult, Option<i32>)> {
     let provenance = Provenance::of_scenario(sc);
     // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
     // hand-over than it overlaps (`benches/telemetry.rs`: 189 ms vs 103 ms for 30 s of Herbst).
@@ -76,11 +81,10 @@ fn run_logged(sc: &Scenario, path: &Path, force: bool, every: u64) -> anyhow::Re
         ..McapOptions::default()
     };
     let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = Arc::clone(&stop);
-    // Without a handler (e.g. one is already installed) Ctrl-C simply ends the process.
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    let result = run_scenario_until(sc, &mut [&mut sink], Some(&stop));
+    // SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);
+    // without handlers (they could not be installed) a signal simply ends the process.
+    let interrupt = Interrupt::install().unwrap_or_else(|_| Interrupt::manual());
+    let result = run_scenario_until(sc, &mut [&mut sink], Some(interrupt.flag()));
     let end = match &result {
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
@@ -99,7 +103,14 @@ fn run_logged(sc: &Scenario, path: &Path, force: bool, every: u64) -> anyhow::Re
         summary.chunk_count,
         size as f64 / 1e6
     );
-    Ok(result)
+    if let Some(sig) = interrupt.signal() {
+        eprintln!(
+            "stopped by {} after {} steps; the file is complete up to there",
+            Interrupt::name(sig),
+            result.steps
+        );
+    }
+    Ok((result, interrupt.exit_code()))
 }
 
 /// The JSON contract of `run --json`: `scenario`, `status`, `metrics`, `wall_s` (+ details).
