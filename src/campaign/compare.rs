@@ -15,8 +15,9 @@
 //! current campaign's `[verdict]` table. The current campaign's pass rate is stated as an
 //! order-statistics (Clopper–Pearson) lower bound at the configured confidence.
 
+use super::directory::CampaignDir;
 use super::metric::{Better, Metric};
-use super::output::{read_journal, Manifest, Shard};
+use super::output::{Manifest, Shard};
 use super::record::{RunRecord, RunStatus};
 use super::stats::{kolmogorov_smirnov, mann_whitney, quantile_sorted, TwoSample};
 use super::summary::Demonstrated;
@@ -83,7 +84,8 @@ pub struct Verdict {
 /// A finished, whole campaign: a verdict on part of one (an interrupted run or a single shard)
 /// would compare a different set of runs with the baseline's.
 fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
-    let m = Manifest::open(dir)?;
+    let d = CampaignDir::open(dir)?;
+    let m = d.manifest;
     let usage = |what: String| CampaignError::Usage {
         message: format!("{}: {what}", dir.display()),
     };
@@ -100,7 +102,7 @@ fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
             m.state
         )));
     }
-    let r = read_journal(dir, false)?;
+    let r = d.records;
     // N >= 1 is validated, so this also refuses a directory without runs.
     if r.len() as u64 != m.spec.runs {
         return Err(usage(format!(

@@ -523,9 +523,35 @@ impl Distribution {
             }
             Distribution::Fixed { value } => finite("value", *value)?,
         }
+        // Finite parameters can still draw non-finite values (`uniform` over ±1e308 overflows
+        // its width, a huge `sigma` or `sigma_ln` overflows in the tails): the sampler's most
+        // extreme quantiles must be finite.
+        for (what, u) in [("lowest", DRAW_U_MIN), ("highest", DRAW_U_MAX)] {
+            let x = self.quantile(u);
+            if !x.is_finite() {
+                let field = match self {
+                    Distribution::Uniform { .. } => "max",
+                    Distribution::Normal { .. } | Distribution::TruncatedNormal { .. } => "sigma",
+                    Distribution::LogNormal { .. } => "sigma_ln",
+                    _ => "values",
+                };
+                return bad(
+                    field,
+                    format!("{self:?}"),
+                    &format!(
+                        "the distribution can draw a non-finite value (its {what} draw is {x}); \
+                         narrow it"
+                    ),
+                );
+            }
+        }
         Ok(())
     }
 }
+
+/// The most extreme uniform variates the sampler can produce (a copula clamps to these).
+pub const DRAW_U_MIN: f64 = f64::MIN_POSITIVE;
+pub const DRAW_U_MAX: f64 = 1.0 - f64::EPSILON / 2.0;
 
 /// One dispersed parameter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -610,7 +636,7 @@ impl Sampler {
             for (row, &m) in members.iter().enumerate() {
                 let x: f64 = (0..=row).map(|k| l[row][k] * z[k]).sum();
                 // Keep u strictly inside (0, 1) so the marginal quantile stays finite.
-                u[m] = normal_cdf(x).clamp(f64::MIN_POSITIVE, 1.0 - f64::EPSILON / 2.0);
+                u[m] = normal_cdf(x).clamp(DRAW_U_MIN, DRAW_U_MAX);
             }
         }
         self.dispersions

@@ -5,7 +5,9 @@
 //! index 0..N exactly once; otherwise the error lists the offending directories, overlapping
 //! indices or gaps.
 
-use super::output::{read_journal, write_journal, Manifest, Shard, RETAINED_DIR};
+use super::directory::CampaignDir;
+use super::lock::DirLock;
+use super::output::{write_journal, Manifest, Shard, RETAINED_DIR};
 use super::retain::{retain_runs, run_stem, Retainer};
 use super::runner::write_tables;
 use super::spec::Campaign;
@@ -49,11 +51,13 @@ pub fn merge(
             message: "merge needs at least one shard directory".into(),
         });
     };
-    let manifests: Vec<Manifest> = dirs
+    // Every shard validated the one way ([`super::directory`]) and share-locked while merged.
+    let opened: Vec<CampaignDir> = dirs
         .iter()
-        .map(|d| Manifest::open(d))
+        .map(|d| CampaignDir::open(d))
         .collect::<Result<_, _>>()?;
-    let first = &manifests[0];
+    let manifests: Vec<&Manifest> = opened.iter().map(|d| &d.manifest).collect();
+    let first = manifests[0];
     for (d, m) in dirs.iter().zip(&manifests).skip(1) {
         if m.spec_hash != first.spec_hash {
             return Err(CampaignError::HashMismatch {
@@ -91,8 +95,8 @@ pub fn merge(
     let mut owner: BTreeMap<u64, usize> = BTreeMap::new();
     let mut overlaps: BTreeMap<u64, Vec<usize>> = BTreeMap::new();
     let mut records = Vec::new();
-    for (k, d) in dirs.iter().enumerate() {
-        for r in read_journal(d, false)? {
+    for (k, d) in opened.iter().enumerate() {
+        for r in d.records.iter().cloned() {
             if let Some(&prev) = owner.get(&r.index) {
                 overlaps
                     .entry(r.index)
@@ -142,15 +146,27 @@ pub fn merge(
     }
     records.sort_by_key(|r| r.index);
 
+    if let Some(d) = dirs.iter().find(|d| same_dir(d, out)) {
+        return Err(CampaignError::Usage {
+            message: format!(
+                "{}: --out is one of the merged directories ({}); choose a new directory",
+                out.display(),
+                d.display()
+            ),
+        });
+    }
     super::output::create_out_dir(out)?;
-    if out.join(super::output::MANIFEST).exists() {
+    let mut lock = DirLock::exclusive(out)?;
+    if out.join(super::output::MANIFEST).exists() || out.join(super::output::JOURNAL).exists() {
         return Err(CampaignError::OutputExists {
             dir: out.display().to_string(),
         });
     }
-    let mut manifest = first.clone();
+    lock.claim()?;
+    let mut manifest = (*first).clone();
     manifest.shard = Shard::ALL;
     manifest.state = "complete".into();
+    manifest.stopped_by = None;
     manifest.merged_from = dirs.iter().map(|d| d.display().to_string()).collect();
     manifest.timing = None;
     write_journal(out, &records)?;
@@ -200,8 +216,17 @@ pub fn merge(
     }
     if !missing.is_empty() {
         let campaign = Campaign::from_manifest(first, first_dir)?;
-        retain_runs(&campaign, out, &records, &missing, retainer)?;
+        retain_runs(&campaign, out, &records, &missing, retainer, None)?;
     }
     manifest.write(out)?;
+    drop(lock);
     Ok(summary)
+}
+
+/// Do two paths name one directory (also through `.`/`..` or links)?
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
 }

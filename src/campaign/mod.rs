@@ -24,7 +24,9 @@
 //! `report.html`, and `mcap/` with the retained runs ([`retain`]).
 
 pub mod compare;
+pub mod directory;
 pub mod dispersion;
+pub mod lock;
 pub mod merge;
 pub mod metric;
 pub mod output;
@@ -83,6 +85,11 @@ pub enum CampaignError {
     NotReproducible { index: u64 },
     #[error("{message}")]
     Usage { message: String },
+    #[error(
+        "{dir}: in use by another process ({holder}); wait for it to finish, or choose another \
+         directory"
+    )]
+    Locked { dir: String, holder: String },
 }
 
 impl CampaignError {

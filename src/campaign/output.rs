@@ -12,7 +12,7 @@ use super::spec::CampaignSpec;
 use super::CampaignError;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Seek, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 pub const MANIFEST: &str = "manifest.json";
@@ -74,9 +74,12 @@ pub fn write_atomic_with(
     if let Err(e) = written {
         // The previous file (if any) stays as it was; no half-written temporary is left.
         let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(&tmp, e));
+        return Err(io_err(path, format!("cannot write: {e}")));
     }
-    std::fs::rename(&tmp, path).map_err(|e| io_err(path, e))?;
+    if let Err(e) = std::fs::rename(&tmp, path) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_err(path, format!("cannot write: {e}")));
+    }
     if let Ok(d) = File::open(dir) {
         let _ = d.sync_all();
     }
@@ -274,8 +277,12 @@ pub struct Manifest {
     pub crate_version: String,
     pub git_revision: String,
     pub shard: Shard,
-    /// `running` while runs are outstanding, `complete` when every run of the shard is in.
+    /// `running` while runs are outstanding (or the process died), `complete` when every run
+    /// of the shard is in, `interrupted` when a signal stopped it (`stopped_by` names it).
     pub state: String,
+    /// The signal that stopped the last invocation (`SIGINT`, `SIGTERM`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped_by: Option<String>,
     /// For a merged directory: the merged shard directories.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub merged_from: Vec<String>,
@@ -363,84 +370,17 @@ impl Journal {
     }
 }
 
-/// Read the journal of `dir`. A torn last line (a run being written when the process died) is
-/// dropped — and, with `repair`, cut off the file so appending can continue. A corrupt line
-/// anywhere else is an error. Records come back sorted by index; a duplicated index (a run
-/// finished twice by overlapping resumes) keeps the first record and must be identical.
+/// Read and validate the journal of `dir` against its manifest ([`super::directory`]): a torn
+/// last line (a run being written when the process died) is dropped — and, with `repair`, cut
+/// off the file so appending can continue; a corrupt line anywhere else is an error. Records
+/// come back sorted by index; an index recorded twice must carry the same result.
 pub fn read_journal(dir: &Path, repair: bool) -> Result<Vec<RunRecord>, CampaignError> {
-    let path = dir.join(JOURNAL);
-    let file = match File::open(&path) {
-        Ok(f) => f,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(io_err(&path, e)),
-    };
-    let mut reader = BufReader::new(file);
-    let mut records = Vec::new();
-    let mut good_len: u64 = 0;
-    let mut line_no = 0usize;
-    let mut buf = String::new();
-    loop {
-        buf.clear();
-        let n = reader.read_line(&mut buf).map_err(|e| io_err(&path, e))?;
-        if n == 0 {
-            break;
-        }
-        line_no += 1;
-        let complete = buf.ends_with('\n');
-        match serde_json::from_str::<RunRecord>(buf.trim_end()) {
-            Ok(r) if complete => {
-                records.push(r);
-                good_len += n as u64;
-            }
-            parsed => {
-                // Only the very last line may be torn.
-                let is_last = reader.fill_buf().map(|b| b.is_empty()).unwrap_or(false);
-                if !is_last || complete {
-                    return Err(CampaignError::Corrupt {
-                        path: path.display().to_string(),
-                        line: line_no,
-                        message: match parsed {
-                            Err(e) => e.to_string(),
-                            Ok(_) => "incomplete line".into(),
-                        },
-                    });
-                }
-                if repair {
-                    let f = OpenOptions::new()
-                        .write(true)
-                        .open(&path)
-                        .map_err(|e| io_err(&path, e))?;
-                    f.set_len(good_len).map_err(|e| io_err(&path, e))?;
-                    let mut f = f;
-                    f.seek(std::io::SeekFrom::End(0))
-                        .map_err(|e| io_err(&path, e))?;
-                    f.sync_all().map_err(|e| io_err(&path, e))?;
-                }
-                break;
-            }
-        }
+    let scan = super::directory::scan_journal(dir)?;
+    if repair && scan.torn_line.is_some() {
+        super::directory::repair_torn_tail(dir, scan.good_len)?;
     }
-    records.sort_by_key(|r| r.index);
-    let mut out: Vec<RunRecord> = Vec::with_capacity(records.len());
-    for r in records {
-        match out.last() {
-            Some(prev) if prev.index == r.index => {
-                if prev.metrics != r.metrics || prev.status != r.status {
-                    return Err(CampaignError::Corrupt {
-                        path: path.display().to_string(),
-                        line: 0,
-                        message: format!(
-                            "run {} recorded twice with different results (non-deterministic \
-                             build or mixed campaigns)",
-                            r.index
-                        ),
-                    });
-                }
-            }
-            _ => out.push(r),
-        }
-    }
-    Ok(out)
+    let manifest = Manifest::read(dir)?;
+    super::directory::check_records(&manifest, dir, scan.records)
 }
 
 /// Write the sorted journal as `runs.jsonl` (used by merge) atomically.

@@ -95,6 +95,12 @@ pub fn dispersed(
 ) -> (Vec<(Target, f64)>, Result<Scenario, String>) {
     let mut rng = RunRng::new(campaign.spec.seed, index);
     let values = campaign.sampler.draw(&mut rng);
+    if let Some((t, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+        return (
+            values.clone(),
+            Err(format!("{t} = {v}: the draw is not finite")),
+        );
+    }
     let mut spec = campaign.base.spec.clone();
     for (t, v) in &values {
         if let Err(reason) = t.apply(&mut spec, *v) {
@@ -158,7 +164,7 @@ pub fn run_one(
         .filter(|c| !c.holds(c.metric.value(&result.metrics)))
         .map(|c| c.to_string())
         .collect();
-    let record = RunRecord {
+    let mut record = RunRecord {
         index,
         seed,
         values,
@@ -169,7 +175,25 @@ pub fn run_one(
         steps: result.steps as u64,
         wall_s: result.wall_s,
     };
+    invalidate_non_finite(&mut record);
     (record, Some(result))
+}
+
+/// A record whose metrics are not all finite becomes an invalid run that names the metric (a
+/// NaN would be written to the journal as `null` and could not be read back, nor ranked).
+pub fn invalidate_non_finite(record: &mut RunRecord) {
+    if let Some((m, v)) = super::directory::non_finite_metric(record) {
+        let was = match record.status.reason() {
+            r if r.is_empty() => String::new(),
+            r => format!(" (the run {r})"),
+        };
+        record.status = RunStatus::Invalid {
+            reason: format!("metric {m} came out non-finite ({v}){was}"),
+        };
+        record.metrics = None;
+        record.passed = false;
+        record.failed_criteria.clear();
+    }
 }
 
 /// The `runs.csv` header for these dispersed targets.

@@ -319,12 +319,17 @@ pub fn retain_runs(
     recorded: &[RunRecord],
     indices: &[u64],
     retainer: &dyn Retainer,
+    stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<PathBuf>, CampaignError> {
     use rayon::prelude::*;
     let dir = out.join(RETAINED_DIR);
     let results: Vec<Result<Vec<PathBuf>, CampaignError>> = indices
         .par_iter()
         .map(|&i| {
+            // A stop request skips the runs not yet started (a resume retains them).
+            if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
+                return Ok(Vec::new());
+            }
             let (rec, paths) = record_run(campaign, i, &dir, retainer)?;
             if let Some(prev) = recorded.iter().find(|r| r.index == i) {
                 if prev.metrics != rec.metrics || prev.status != rec.status {

@@ -1,6 +1,8 @@
 //! The parallel campaign runner: one simulation per core (rayon), results streamed to the
 //! journal as they finish, resume of an interrupted campaign, extension N → M, shards.
 
+use super::directory::{repair_torn_tail, CampaignDir};
+use super::lock::DirLock;
 use super::output::{
     self, peak_rss_mb, read_journal, write_atomic, write_atomic_with, Journal, Manifest, Shard,
     Timing, REPORT, RUNS_CSV, SUMMARY,
@@ -10,8 +12,9 @@ use super::retain::Retainer;
 use super::spec::{Campaign, Retention};
 use super::summary::{select_retained, Summary};
 use super::CampaignError;
+use crate::signals::Interrupt;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 /// How to run.
@@ -26,6 +29,9 @@ pub struct RunOptions {
     /// Stop dispatching after this many new runs were recorded, leaving the campaign
     /// unfinished as an interruption would (for tests of resume).
     pub stop_after: Option<u64>,
+    /// A stop request (SIGINT/SIGTERM in the CLI): no new runs are started, the runs in
+    /// flight are journalled, the manifest says `interrupted`.
+    pub interrupt: Option<Interrupt>,
 }
 
 /// Receives progress (the CLI shows a bar on a terminal, plain lines otherwise).
@@ -55,6 +61,8 @@ pub struct Outcome {
     pub complete: bool,
     pub timing: Timing,
     pub retained: Vec<PathBuf>,
+    /// The signal that stopped the campaign, if one did.
+    pub interrupted: Option<i32>,
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
@@ -79,6 +87,7 @@ pub fn new_manifest(campaign: &Campaign, shard: Shard) -> Manifest {
         git_revision: output::git_revision(),
         shard,
         state: "running".into(),
+        stopped_by: None,
         merged_from: Vec::new(),
         timing: None,
     }
@@ -107,7 +116,43 @@ pub fn write_tables(
     Ok(summary)
 }
 
+/// The worker count for a request: all cores by default; a request far beyond the core
+/// count (more than [`OVERSUBSCRIPTION`] × cores) is capped there, with the warning to show.
+/// Simulations are CPU-bound: threads beyond the cores only add memory and contention.
+pub fn cap_threads(requested: Option<usize>) -> (usize, Option<String>) {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match requested {
+        None => (cores, None),
+        Some(n) if n > cores * OVERSUBSCRIPTION => (
+            cores * OVERSUBSCRIPTION,
+            Some(format!(
+                "--threads {n} is far beyond the {cores} cores of this machine; using {}",
+                cores * OVERSUBSCRIPTION
+            )),
+        ),
+        Some(n) => (n.max(1), None),
+    }
+}
+
+/// At most this many worker threads per core ([`cap_threads`]).
+pub const OVERSUBSCRIPTION: usize = 4;
+
+/// The number of run indices below `runs` in `shard`.
+fn shard_len(runs: u64, shard: Shard) -> u64 {
+    if shard.index >= runs {
+        0
+    } else {
+        (runs - shard.index).div_ceil(shard.count)
+    }
+}
+
 /// Run (or resume, or extend) a campaign into `out`.
+///
+/// The directory is locked for the whole call ([`super::lock`]); a resume validates it
+/// ([`super::directory`]) before anything is written. Runs are handed out lazily (one counter,
+/// no list of indices), so the memory does not depend on the run count. A stop request
+/// ([`RunOptions::interrupt`]) lets the runs in flight finish and be journalled, writes the
+/// tables of the recorded runs and marks the manifest `interrupted`.
 pub fn run_campaign(
     campaign: &Campaign,
     out: &Path,
@@ -117,93 +162,86 @@ pub fn run_campaign(
 ) -> Result<Outcome, CampaignError> {
     let shard = opts.shard.unwrap_or(Shard::ALL);
     output::create_out_dir(out)?;
+    let mut lock = DirLock::exclusive(out)?;
     let mut manifest = new_manifest(campaign, shard);
-    match Manifest::read(out) {
-        Ok(old) => {
-            if !opts.resume {
-                return Err(CampaignError::OutputExists {
-                    dir: out.display().to_string(),
-                });
-            }
-            check_resumable(&old, &manifest, out)?;
+    // Validate everything before writing anything.
+    let (recorded, torn) = if out.join(output::MANIFEST).exists() {
+        if !opts.resume {
+            return Err(CampaignError::OutputExists {
+                dir: out.display().to_string(),
+            });
         }
-        Err(CampaignError::Io { .. }) if !out.join(output::MANIFEST).exists() => {
-            if out.join(output::JOURNAL).exists() {
-                return Err(CampaignError::OutputExists {
-                    dir: out.display().to_string(),
-                });
-            }
+        let old = CampaignDir::read(out, None)?;
+        check_resumable(&old.manifest, &manifest, out)?;
+        (old.records, old.torn)
+    } else {
+        if out.join(output::JOURNAL).exists() {
+            return Err(CampaignError::OutputExists {
+                dir: out.display().to_string(),
+            });
         }
-        Err(e) => return Err(e),
+        (Vec::new(), None)
+    };
+    lock.claim()?;
+    if let Some((_, good_len)) = torn {
+        repair_torn_tail(out, good_len)?;
     }
     output::remove_stale_temporaries(out)?;
     manifest.write(out)?;
 
     let runs = campaign.spec.runs;
-    let recorded = read_journal(out, true)?;
-    if let Some(r) = recorded
-        .iter()
-        .find(|r| r.index >= runs || !shard.contains(r.index))
-    {
-        return Err(CampaignError::Corrupt {
-            path: out.join(output::JOURNAL).display().to_string(),
-            line: 0,
-            message: format!(
-                "run {} does not belong to shard {shard} of {runs} runs (use the original \
-                 --runs/--shard or another --out)",
-                r.index
-            ),
-        });
-    }
     let done: std::collections::BTreeSet<u64> = recorded.iter().map(|r| r.index).collect();
-    let todo: Vec<u64> = (0..runs)
-        .filter(|i| shard.contains(*i) && !done.contains(i))
-        .collect();
-    let total = done.len() as u64 + todo.len() as u64;
+    let total = shard_len(runs, shard);
     let already_failed = recorded.iter().filter(|r| !r.passed).count() as u64;
     drop(recorded);
 
-    let threads = opts
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| io_err(out, e))?;
+    let (threads, _) = cap_threads(opts.threads);
+    let todo_len = total.saturating_sub(done.len() as u64);
+    let workers = threads.min(todo_len.max(1).try_into().unwrap_or(usize::MAX));
     let retain_all = campaign.spec.retention == Retention::All;
     let retained_dir = out.join(output::RETAINED_DIR);
     let mut journal = Journal::open(out)?;
     progress.start(total, done.len() as u64);
     let start = Instant::now();
     let cancel = AtomicBool::new(false);
+    let interrupt = opts.interrupt.clone().unwrap_or_default();
+    let next = AtomicU64::new(0);
     let mut executed = 0u64;
     let mut failed = already_failed;
     let mut sim_wall_s = 0.0;
     let mut first_error: Option<CampaignError> = None;
     std::thread::scope(|scope| {
         let (tx, rx) = std::sync::mpsc::channel::<Result<RunRecord, CampaignError>>();
-        let cancel = &cancel;
-        let todo = &todo;
-        let pool = &pool;
-        let retained_dir = &retained_dir;
-        scope.spawn(move || {
-            use rayon::prelude::*;
-            pool.install(|| {
-                todo.par_iter().with_max_len(1).for_each_with(tx, |tx, &i| {
-                    if cancel.load(Ordering::Relaxed) {
-                        return;
-                    }
-                    let rec = if retain_all {
-                        super::retain::record_run(campaign, i, retained_dir, retainer)
-                            .map(|(r, _)| r)
-                    } else {
-                        Ok(run_one(campaign, i, &mut []).0)
-                    };
-                    let _ = tx.send(rec);
-                });
+        for _ in 0..workers {
+            let tx = tx.clone();
+            let (cancel, interrupt, next, done, retained_dir) =
+                (&cancel, &interrupt, &next, &done, &retained_dir);
+            scope.spawn(move || loop {
+                if cancel.load(Ordering::Relaxed) || interrupt.requested() {
+                    return;
+                }
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(i) = k
+                    .checked_mul(shard.count)
+                    .and_then(|x| x.checked_add(shard.index))
+                    .filter(|i| *i < runs)
+                else {
+                    return;
+                };
+                if done.contains(&i) {
+                    continue;
+                }
+                let rec = if retain_all {
+                    super::retain::record_run(campaign, i, retained_dir, retainer).map(|(r, _)| r)
+                } else {
+                    Ok(run_one(campaign, i, &mut []).0)
+                };
+                if tx.send(rec).is_err() {
+                    return;
+                }
             });
-        });
+        }
+        drop(tx);
         for msg in rx {
             match msg {
                 Ok(rec) => {
@@ -252,16 +290,29 @@ pub fn run_campaign(
     )?;
     let tables_wall_s = tables_start.elapsed().as_secs_f64();
     let retain_start = Instant::now();
-    let retained = if complete && !retain_all {
+    let retained = if complete && !retain_all && !interrupt.requested() {
         let sel = select_retained(&records, &campaign.spec.retention);
         super::retain::prune(&retained_dir, &sel)?;
-        pool.install(|| super::retain::retain_runs(campaign, out, &records, &sel, retainer))?
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| io_err(out, e))?;
+        pool.install(|| {
+            super::retain::retain_runs(
+                campaign,
+                out,
+                &records,
+                &sel,
+                retainer,
+                Some(interrupt.flag()),
+            )
+        })?
     } else {
         Vec::new()
     };
     let timing = Timing {
         runs_executed: executed,
-        threads,
+        threads: workers,
         wall_s,
         runs_per_s: if wall_s > 0.0 {
             executed as f64 / wall_s
@@ -273,15 +324,24 @@ pub fn run_campaign(
         tables_wall_s,
         retain_wall_s: retain_start.elapsed().as_secs_f64(),
     };
-    manifest.state = if complete { "complete" } else { "running" }.into();
+    let interrupted = interrupt.signal();
+    manifest.state = match (interrupted, complete) {
+        (Some(_), _) => "interrupted",
+        (None, true) => "complete",
+        (None, false) => "running",
+    }
+    .into();
+    manifest.stopped_by = interrupted.map(|s| Interrupt::name(s).to_string());
     manifest.timing = Some(timing);
     manifest.write(out)?;
+    drop(lock);
     Ok(Outcome {
         dir: out.to_path_buf(),
         summary,
-        complete,
+        complete: complete && interrupted.is_none(),
         timing,
         retained,
+        interrupted,
     })
 }
 

@@ -1,11 +1,14 @@
 //! `flightbench campaign …`: run, show-default, rerun, merge, compare. Parsing and printing
 //! only; every step is a call into [`flightbench::campaign`].
 
-use flightbench::campaign::output::{read_journal, Manifest, Shard};
+use flightbench::campaign::directory::CampaignDir;
+use flightbench::campaign::output::{write_atomic, Manifest, Shard};
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
 use flightbench::campaign::runner::{run_campaign, Progress, RunOptions};
 use flightbench::campaign::{compare, merge, Campaign, CampaignError, McapRetainer};
+use flightbench::clobber;
+use flightbench::signals::Interrupt;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -37,8 +40,9 @@ pub struct RunArgs {
     /// Output directory.
     #[arg(long, default_value = "campaign-out")]
     pub out: PathBuf,
-    /// Number of runs (overrides the spec's `runs`).
-    #[arg(long)]
+    /// Number of runs (overrides the spec's `runs`; `100000`, `1e5`). With --resume and
+    /// without --runs, the directory's run count is kept.
+    #[arg(long, value_parser = parse_count)]
     pub runs: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -67,9 +71,12 @@ pub struct RerunArgs {
     /// The run index.
     #[arg(long)]
     pub index: u64,
-    /// Also write every channel of the run to this MCAP file (must not exist).
+    /// Also write every channel of the run to this MCAP file.
     #[arg(long, value_name = "PATH")]
     pub mcap: Option<PathBuf>,
+    /// Replace an existing (unrelated) MCAP file.
+    #[arg(long, requires = "mcap")]
+    pub force: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -98,6 +105,24 @@ pub struct CompareArgs {
     /// Also write the JSON verdict to this file.
     #[arg(long, value_name = "FILE")]
     pub json_out: Option<PathBuf>,
+    /// Replace existing (unrelated) --markdown-out / --json-out files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// A run count: an integer, or an integer in scientific notation (`1e6`).
+fn parse_count(s: &str) -> Result<u64, String> {
+    if let Ok(n) = s.parse::<u64>() {
+        return Ok(n);
+    }
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x <= u64::MAX as f64 => {
+            Ok(x as u64)
+        }
+        _ => Err(format!(
+            "`{s}` is not a whole number of runs (e.g. 1000 or 1e6)"
+        )),
+    }
 }
 
 pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
@@ -148,13 +173,22 @@ fn retainer() -> &'static dyn Retainer {
 
 fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     let mut campaign = Campaign::load(a.spec.as_deref())?;
-    // A resume continues the directory's campaign: without `--runs` it never shrinks the run
-    // count the directory was started (or last extended) with to the spec file's.
+    // A resume continues the directory's campaign: without `--runs` it keeps the run count the
+    // directory was started (or last extended) with, whatever the spec file says now.
     let resumed_runs = a
         .resume
         .then(|| Manifest::read(&a.out).ok())
         .flatten()
-        .map(|m| m.spec.runs.max(campaign.spec.runs));
+        .map(|m| m.spec.runs);
+    if let (Some(dir_runs), None) = (resumed_runs, a.runs) {
+        if dir_runs != campaign.spec.runs && !a.quiet {
+            eprintln!(
+                "note: resuming the directory's {dir_runs} runs (the spec says {}; pass --runs \
+                 to extend)",
+                campaign.spec.runs
+            );
+        }
+    }
     if let Some(n) = a.runs.or(resumed_runs) {
         campaign = campaign.with_runs(n)?;
     }
@@ -164,12 +198,23 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         }
         .into());
     }
+    let (threads, warning) = flightbench::campaign::runner::cap_threads(a.threads);
+    if let Some(w) = warning {
+        eprintln!("warning: {w}");
+    }
+    // SIGINT/SIGTERM: finish the runs in flight, journal them, mark the manifest interrupted;
+    // a second signal forces the exit.
+    let interrupt = Interrupt::install().map_err(|e| CampaignError::Io {
+        path: "<signal handlers>".into(),
+        message: e.to_string(),
+    })?;
     let shard = Shard::resolve(a.shard.as_deref(), a.shard_count, |k| std::env::var(k).ok())?;
     let opts = RunOptions {
-        threads: a.threads,
+        threads: Some(threads),
         shard: Some(shard),
         resume: a.resume,
         stop_after: None,
+        interrupt: Some(interrupt),
     };
     let mut progress: Box<dyn Progress> = if a.quiet {
         Box::new(flightbench::campaign::runner::NoProgress)
@@ -181,6 +226,22 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     let outcome = run_campaign(&campaign, &a.out, &opts, progress.as_mut(), retainer())?;
     let s = &outcome.summary;
     let t = &outcome.timing;
+    if let Some(sig) = outcome.interrupted {
+        let spec = a
+            .spec
+            .as_ref()
+            .map_or_else(String::new, |p| format!(" {}", p.display()));
+        eprintln!(
+            "campaign `{}` stopped by {}: {} of {} runs of shard {shard} recorded; continue with\n  \
+             flightbench campaign run{spec} --out {} --resume",
+            campaign.spec.name,
+            Interrupt::name(sig),
+            s.runs,
+            campaign.spec.runs,
+            a.out.display()
+        );
+        return Ok(128 + sig);
+    }
     println!(
         "campaign `{}` shard {shard}: {} of {} runs passed ({} diverged), {} runs flown in {:.1} s \
          on {} threads ({:.1} runs/s)",
@@ -203,6 +264,21 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     // A run's draws do not depend on the run count, so a spec reruns any index (the rerun
     // commands of a campaign extended with `--runs` name the spec); a directory holds N runs.
     let dir = Path::new(&a.spec);
+    // A directory is read the one validated way, share-locked while the run is flown.
+    let opened = if dir.is_dir() {
+        Some(CampaignDir::open(dir)?)
+    } else {
+        None
+    };
+    if let Some(p) = &a.mcap {
+        let mut inputs = vec![dir];
+        if let Some(d) = &opened {
+            inputs.push(&d.path);
+        }
+        clobber::check(p, &inputs, a.force).map_err(|e| CampaignError::Usage {
+            message: e.to_string(),
+        })?;
+    }
     if dir.is_dir() && a.index >= campaign.spec.runs {
         return Err(CampaignError::Usage {
             message: format!(
@@ -225,9 +301,8 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     };
     println!("{}", serde_json::to_string_pretty(&record)?);
     // Against a campaign directory: the run must reproduce its recorded metrics bit for bit.
-    if dir.is_dir() {
-        let recorded = read_journal(dir, false)?;
-        if let Some(prev) = recorded.iter().find(|r| r.index == a.index) {
+    if let Some(d) = &opened {
+        if let Some(prev) = d.records.iter().find(|r| r.index == a.index) {
             if prev.metrics != record.metrics || prev.status != record.status {
                 return Err(CampaignError::NotReproducible { index: a.index }.into());
             }
@@ -241,15 +316,31 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
 }
 
 fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
-    let v = compare::compare(&a.current, &a.baseline)?;
+    // Checked before the (long) comparison: outputs must not land on a campaign's files.
+    for p in [&a.markdown_out, &a.json_out].into_iter().flatten() {
+        clobber::check(p, &[&a.current, &a.baseline], a.force).map_err(|e| {
+            CampaignError::Usage {
+                message: e.to_string(),
+            }
+        })?;
+    }
+    if let (Some(m), Some(j)) = (&a.markdown_out, &a.json_out) {
+        if m == j {
+            return Err(CampaignError::Usage {
+                message: format!(
+                    "{}: --markdown-out and --json-out name one file",
+                    m.display()
+                ),
+            }
+            .into());
+        }
+    }
+    // Exit 1 means a regression: every other failure (also an I/O error) is exit 2.
+    let v = compare::compare(&a.current, &a.baseline).map_err(as_usage)?;
     let md = v.to_markdown();
     let json = v.to_json();
     // Exit 1 means a regression: an output that cannot be written is a usage error (2).
-    let write = |p: &Path, text: &str| {
-        std::fs::write(p, text).map_err(|e| CampaignError::Usage {
-            message: format!("{}: cannot write: {e}", p.display()),
-        })
-    };
+    let write = |p: &Path, text: &str| write_atomic(p, text.as_bytes()).map_err(as_usage);
     if let Some(p) = &a.markdown_out {
         write(p, &md)?;
     }
@@ -262,6 +353,16 @@ fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
         print!("{md}");
     }
     Ok(if v.regression { 1 } else { 0 })
+}
+
+/// Any campaign error as a usage error (exit 2), for `compare`, whose exit 1 means a regression.
+fn as_usage(e: CampaignError) -> CampaignError {
+    match e {
+        e if e.is_usage() => e,
+        e => CampaignError::Usage {
+            message: e.to_string(),
+        },
+    }
 }
 
 /// A progress bar on a terminal: runs, runs/s, ETA, failures.

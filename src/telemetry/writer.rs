@@ -326,7 +326,7 @@ impl<W: Write + Seek> McapSink<W> {
         }
         let k = self.frames;
         self.frames += 1;
-        if k % self.every == 0 {
+        if k.is_multiple_of(self.every) {
             self.write_sample(frame, ns)?;
             self.unlogged_last = None;
         } else {
@@ -334,11 +334,11 @@ impl<W: Write + Seek> McapSink<W> {
         }
         self.last_ns = ns;
         self.detect_events(frame, ns)?;
-        if k % PATH_POINT_EVERY == 0 {
+        if k.is_multiple_of(PATH_POINT_EVERY) {
             let x = &frame.plant_state;
             self.path.push([x.east, x.north, x.h]);
         }
-        if k % PATH_UPDATE_EVERY == 0 && k > 0 {
+        if k.is_multiple_of(PATH_UPDATE_EVERY) && k > 0 {
             let scene = convert::flight_path_scene(&self.path, ns);
             self.write(topic_index::SCENE, ns, &scene)?;
         }

@@ -1,0 +1,277 @@
+//! One validation of a campaign directory, used by every command that reads one: `compare`,
+//! `merge` (each shard), `rerun` from a directory, and `campaign run --resume`. A record that
+//! one of them rejects is rejected by all, with the same message.
+//!
+//! Checked, read-only (a failed validation changes nothing on disk):
+//! * the manifest parses and is self-consistent: the campaign rebuilt from it (spec, base
+//!   scenario, airframe, tables) has the recorded spec hash;
+//! * every journal line parses; only the very last may be torn (a run being written when the
+//!   process died) — `--resume` cuts it off, every other command refuses it with that advice;
+//! * every record belongs to the campaign: index below the run count and in the directory's
+//!   shard, the campaign's seed, the spec's dispersed targets in spec order with finite values,
+//!   finite metrics, and a pass flag that agrees with its status;
+//! * an index recorded twice (overlapping resumes) carries the same result both times.
+
+use super::lock::DirLock;
+use super::metric::Metric;
+use super::output::{Manifest, JOURNAL};
+use super::record::{RunRecord, RunStatus};
+use super::spec::Campaign;
+use super::CampaignError;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+
+/// The journal as read: records with their line numbers, and a torn last line if any.
+#[derive(Debug, Clone, Default)]
+pub struct JournalScan {
+    /// `(line number, record)` in file order.
+    pub records: Vec<(usize, RunRecord)>,
+    /// The line number of a torn (incomplete, unparsable) last line.
+    pub torn_line: Option<usize>,
+    /// Bytes of the journal up to the torn line (the length to cut it to).
+    pub good_len: u64,
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
+    CampaignError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Read `dir/runs.jsonl` without changing it. A missing journal is an empty one.
+pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
+    let path = dir.join(JOURNAL);
+    let file = match File::open(&path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(JournalScan::default()),
+        Err(e) => return Err(io_err(&path, e)),
+    };
+    let mut reader = BufReader::new(file);
+    let mut scan = JournalScan::default();
+    let mut line_no = 0usize;
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        let n = reader
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| io_err(&path, e))?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        let complete = buf.ends_with(b"\n");
+        let parsed = std::str::from_utf8(&buf)
+            .map_err(|e| e.to_string())
+            .and_then(|t| {
+                serde_json::from_str::<RunRecord>(t.trim_end()).map_err(|e| e.to_string())
+            });
+        match parsed {
+            Ok(r) if complete => {
+                scan.records.push((line_no, r));
+                scan.good_len += n as u64;
+            }
+            parsed => {
+                let is_last = reader.fill_buf().map(|b| b.is_empty()).unwrap_or(false);
+                if !is_last || complete {
+                    return Err(CampaignError::Corrupt {
+                        path: path.display().to_string(),
+                        line: line_no,
+                        message: match parsed {
+                            Err(e) => e,
+                            Ok(_) => "incomplete line".into(),
+                        },
+                    });
+                }
+                scan.torn_line = Some(line_no);
+                break;
+            }
+        }
+    }
+    Ok(scan)
+}
+
+/// Cut a torn last line off the journal (for `--resume`, after validation passed).
+pub fn repair_torn_tail(dir: &Path, good_len: u64) -> Result<(), CampaignError> {
+    let path = dir.join(JOURNAL);
+    let f = OpenOptions::new()
+        .write(true)
+        .open(&path)
+        .map_err(|e| io_err(&path, e))?;
+    f.set_len(good_len).map_err(|e| io_err(&path, e))?;
+    f.sync_all().map_err(|e| io_err(&path, e))
+}
+
+/// The first non-finite metric of a report, by name.
+pub fn non_finite_metric(r: &RunRecord) -> Option<(String, f64)> {
+    Metric::all().into_iter().find_map(|m| {
+        r.metric(&m)
+            .filter(|v| !v.is_finite())
+            .map(|v| (m.name(), v))
+    })
+}
+
+/// Check the records (with their line numbers) against the campaign of `manifest`; returns
+/// them sorted by index with identical duplicates removed.
+pub fn check_records(
+    manifest: &Manifest,
+    dir: &Path,
+    records: Vec<(usize, RunRecord)>,
+) -> Result<Vec<RunRecord>, CampaignError> {
+    let path = dir.join(JOURNAL).display().to_string();
+    let runs = manifest.spec.runs;
+    let shard = manifest.shard;
+    let targets: Vec<_> = manifest.spec.dispersions.iter().map(|d| d.target).collect();
+    let bad = |line: usize, message: String| CampaignError::Corrupt {
+        path: path.clone(),
+        line,
+        message,
+    };
+    for (line, r) in &records {
+        let i = r.index;
+        if i >= runs {
+            return Err(bad(
+                *line,
+                format!("run {i} lies outside the campaign's {runs} runs (indices 0..{runs})"),
+            ));
+        }
+        if !shard.contains(i) {
+            return Err(bad(
+                *line,
+                format!("run {i} does not belong to shard {shard} of this directory"),
+            ));
+        }
+        if r.seed != manifest.spec.seed {
+            return Err(bad(
+                *line,
+                format!(
+                    "run {i} has seed {}, the campaign's seed is {} (records of another campaign)",
+                    r.seed, manifest.spec.seed
+                ),
+            ));
+        }
+        let got: Vec<_> = r.values.iter().map(|(t, _)| *t).collect();
+        if got != targets {
+            return Err(bad(
+                *line,
+                format!(
+                    "run {i} disperses [{}], the campaign disperses [{}] (records of another \
+                     campaign)",
+                    got.iter()
+                        .map(|t| t.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    targets
+                        .iter()
+                        .map(|t| t.to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            ));
+        }
+        if let Some((t, v)) = r.values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(bad(
+                *line,
+                format!("run {i}: dispersed value {t} = {v} is not finite"),
+            ));
+        }
+        if let Some((m, v)) = non_finite_metric(r) {
+            return Err(bad(
+                *line,
+                format!("run {i}: metric {m} = {v} is not finite"),
+            ));
+        }
+        if r.passed && r.status != RunStatus::Completed {
+            return Err(bad(
+                *line,
+                format!(
+                    "run {i} is marked passed but its status is `{}`",
+                    r.status.word()
+                ),
+            ));
+        }
+    }
+    let mut records = records;
+    records.sort_by_key(|(_, r)| r.index);
+    let mut out: Vec<RunRecord> = Vec::with_capacity(records.len());
+    let mut prev_line = 0;
+    for (line, r) in records {
+        match out.last() {
+            Some(prev) if prev.index == r.index => {
+                if prev.metrics != r.metrics || prev.status != r.status || prev.values != r.values {
+                    return Err(bad(
+                        line,
+                        format!(
+                            "run {} recorded twice (lines {prev_line} and {line}) with different \
+                             results (non-deterministic build or mixed campaigns)",
+                            r.index
+                        ),
+                    ));
+                }
+            }
+            _ => {
+                prev_line = line;
+                out.push(r);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A campaign directory read and validated.
+#[derive(Debug)]
+pub struct CampaignDir {
+    pub path: PathBuf,
+    pub manifest: Manifest,
+    /// The campaign rebuilt from the manifest (hash verified).
+    pub campaign: Campaign,
+    /// Sorted by index, duplicates removed.
+    pub records: Vec<RunRecord>,
+    /// A torn last line (line number, length of the good prefix), tolerated only by
+    /// [`CampaignDir::open_for_resume`].
+    pub torn: Option<(usize, u64)>,
+    /// The lock held while the directory is read (shared) or resumed (exclusive).
+    pub lock: Option<DirLock>,
+}
+
+impl CampaignDir {
+    /// Open a directory named by the user for reading (compare, merge, rerun): a shared lock,
+    /// then every check of this module; a torn last line is refused.
+    pub fn open(dir: &Path) -> Result<Self, CampaignError> {
+        let lock = DirLock::shared(dir)?;
+        let me = Self::read(dir, lock)?;
+        if let Some((line, _)) = me.torn {
+            return Err(CampaignError::Corrupt {
+                path: dir.join(JOURNAL).display().to_string(),
+                line,
+                message: "the last line is torn (the process writing it was killed); resume the \
+                          campaign (`campaign run … --resume`) to cut it off and finish the run"
+                    .into(),
+            });
+        }
+        Ok(me)
+    }
+
+    /// Validate a directory this process holds the exclusive lock of, for a resume: a torn last
+    /// line is reported in [`CampaignDir::torn`] (not yet cut off).
+    pub fn open_for_resume(dir: &Path, lock: DirLock) -> Result<Self, CampaignError> {
+        Self::read(dir, Some(lock))
+    }
+
+    pub(crate) fn read(dir: &Path, lock: Option<DirLock>) -> Result<Self, CampaignError> {
+        let manifest = Manifest::open(dir)?;
+        let campaign = Campaign::from_manifest(&manifest, dir)?;
+        let scan = scan_journal(dir)?;
+        let torn = scan.torn_line.map(|l| (l, scan.good_len));
+        let records = check_records(&manifest, dir, scan.records)?;
+        Ok(Self {
+            path: dir.to_path_buf(),
+            manifest,
+            campaign,
+            records,
+            torn,
+            lock,
+        })
+    }
+}
