@@ -172,6 +172,13 @@ fn retainer() -> &'static dyn Retainer {
 }
 
 fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
+    // SIGINT/SIGTERM: finish the runs in flight, journal them, mark the manifest interrupted;
+    // a second signal forces the exit. Installed first, so
+    // that no moment of the command is left to the default action.
+    let interrupt = Interrupt::install().map_err(|e| CampaignError::Io {
+        path: "<signal handlers>".into(),
+        message: e.to_string(),
+    })?;
     let mut campaign = Campaign::load(a.spec.as_deref())?;
     // A resume continues the directory's campaign: without `--runs` it keeps the run count the
     // directory was started (or last extended) with, whatever the spec file says now.
@@ -202,12 +209,6 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     if let Some(w) = warning {
         eprintln!("warning: {w}");
     }
-    // SIGINT/SIGTERM: finish the runs in flight, journal them, mark the manifest interrupted;
-    // a second signal forces the exit.
-    let interrupt = Interrupt::install().map_err(|e| CampaignError::Io {
-        path: "<signal handlers>".into(),
-        message: e.to_string(),
-    })?;
     let shard = Shard::resolve(a.shard.as_deref(), a.shard_count, |k| std::env::var(k).ok())?;
     let opts = RunOptions {
         threads: Some(threads),
