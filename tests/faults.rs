@@ -843,3 +843,58 @@ fn a_run_that_diverges_at_its_first_step_is_reported_as_diverged() {
         );
     }
 }
+
+#[test]
+fn a_merge_onto_a_full_disk_leaves_nothing_half_merged_and_can_be_run_again() {
+    let dir = fresh_dir("faults-full-merge");
+    let spec = write_spec(&dir, "spec.toml", &short_spec_toml(12, ""));
+    let r = dir.join("reference");
+    reference(&spec, &r);
+    let shards: Vec<PathBuf> = (0..2).map(|i| dir.join(format!("shard-{i}"))).collect();
+    for (i, d) in shards.iter().enumerate() {
+        let shard = format!("{i}/2");
+        let (code, _, err) = flightbench(&[
+            "campaign",
+            "run",
+            s(&spec),
+            "--out",
+            s(d),
+            "--shard",
+            &shard,
+            "-q",
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+    }
+    let fs = SmallFs::mount("merge", 96 << 10);
+    let out = fs.dir.join("merged");
+    let args = [
+        "campaign",
+        "merge",
+        s(&shards[0]),
+        s(&shards[1]),
+        "--out",
+        s(&out),
+    ];
+    let (code, _, err) = flightbench(&args);
+    println!("merge onto 96 KiB: exit {code:?}: {}", err.trim());
+    assert_no_panic("merge", &err);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("No space left on device") && err.contains(s(&out)),
+        "{err}"
+    );
+    assert_eq!(
+        fs.files(&out),
+        Vec::<String>::new(),
+        "nothing half-merged is left"
+    );
+    let remount = std::process::Command::new("mount")
+        .args(["-o", "remount,size=64m"])
+        .arg(&fs.dir)
+        .status()
+        .unwrap();
+    assert!(remount.success());
+    let (code, _, err) = flightbench(&args);
+    assert_eq!(code, Some(0), "the same merge again: {err}");
+    assert_same_tables(&out, &r, "merged after a full disk");
+}

@@ -163,22 +163,51 @@ pub fn merge(
         });
     }
     lock.claim()?;
-    let mut manifest = (*first).clone();
+    let written = write_merged(first, first_dir, dirs, &owner, &records, out, retainer);
+    if written.is_err() {
+        // A failed merge (a full disk) leaves no half-merged directory: what it wrote goes, so
+        // the same merge can simply be run again.
+        for f in [
+            super::output::JOURNAL,
+            super::output::RUNS_CSV,
+            super::output::SUMMARY,
+            super::output::REPORT,
+        ] {
+            let _ = std::fs::remove_file(out.join(f));
+        }
+        let _ = std::fs::remove_dir_all(out.join(RETAINED_DIR));
+        let _ = super::output::remove_stale_temporaries(out);
+    }
+    drop(lock);
+    written
+}
+
+/// Write the merged directory: journal, tables, retained runs, and the manifest last.
+fn write_merged(
+    first: &Manifest,
+    first_dir: &Path,
+    dirs: &[PathBuf],
+    owner: &BTreeMap<u64, usize>,
+    records: &[super::record::RunRecord],
+    out: &Path,
+    retainer: &dyn Retainer,
+) -> Result<Summary, CampaignError> {
+    let mut manifest = first.clone();
     manifest.shard = Shard::ALL;
     manifest.state = "complete".into();
     manifest.stopped_by = None;
     manifest.merged_from = dirs.iter().map(|d| d.display().to_string()).collect();
     manifest.timing = None;
-    write_journal(out, &records)?;
+    write_journal(out, records)?;
     let summary = write_tables(
         &manifest.spec,
         &manifest.spec_hash,
         &manifest.spec_source,
         out,
-        &records,
+        records,
     )?;
     // Retained runs: copy the selected ones from the shards, fly any that no shard kept.
-    let selected = select_retained(&records, &manifest.spec.retention);
+    let selected = select_retained(records, &manifest.spec.retention);
     let rdir = out.join(RETAINED_DIR);
     let mut missing = Vec::new();
     for i in &selected {
@@ -205,7 +234,7 @@ pub fn merge(
                 let dst = rdir.join(p.file_name().unwrap_or_default());
                 std::fs::copy(&p, &dst).map_err(|e| CampaignError::Io {
                     path: dst.display().to_string(),
-                    message: e.to_string(),
+                    message: format!("cannot copy {}: {e}", p.display()),
                 })?;
                 copied = true;
             }
@@ -216,10 +245,9 @@ pub fn merge(
     }
     if !missing.is_empty() {
         let campaign = Campaign::from_manifest(first, first_dir)?;
-        retain_runs(&campaign, out, &records, &missing, retainer, None)?;
+        retain_runs(&campaign, out, records, &missing, retainer, None)?;
     }
     manifest.write(out)?;
-    drop(lock);
     Ok(summary)
 }
 
