@@ -7,7 +7,7 @@ mod cli;
 use clap::Parser;
 
 fn main() {
-    flightbench::signals::default_sigpipe();
+    flightbench::signals::quiet_broken_pipe();
     let parsed = match cli::Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

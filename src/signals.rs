@@ -75,16 +75,24 @@ impl Interrupt {
     }
 }
 
-/// Restore the default action of SIGPIPE, so that a command whose standard output is closed
-/// (`flightbench list | head -1`) ends quietly, as Unix filters do, instead of failing on its
-/// next `print`.
-pub fn default_sigpipe() {
-    #[cfg(unix)]
-    // SAFETY: called once at the start of `main`, before any other thread exists; resetting a
-    // signal's disposition to its default has no other effect on the process.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
+/// End the process quietly with exit 0 when standard output is closed under it
+/// (`flightbench list | head -1`, `set -o pipefail` included), as a filter does, instead of a
+/// panic with a backtrace: every `print!` of the binary that meets a broken pipe lands here.
+/// Any other panic keeps the default report.
+pub fn quiet_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if payload.starts_with("failed printing to stdout") && payload.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
 }
 
 #[cfg(test)]

@@ -757,13 +757,8 @@ fn a_closed_stdout_ends_every_command_quietly() {
             "{}: {err}",
             args.join(" ")
         );
-        use std::os::unix::process::ExitStatusExt;
-        assert!(
-            o.status.code() == Some(0) || o.status.signal() == Some(libc::SIGPIPE),
-            "{}: {:?}",
-            args.join(" "),
-            o.status
-        );
+        // Exit 0, as a filter ends (a script with `set -o pipefail` goes on).
+        assert_eq!(o.status.code(), Some(0), "{}: {err}", args.join(" "));
     }
 }
 
