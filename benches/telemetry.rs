@@ -70,10 +70,7 @@ fn telemetry_benches(c: &mut Criterion) {
         b.iter(|| {
             let mut sink = McapSink::create(&path, true, &sc, &prov, single).expect("sink");
             let result = run_scenario(&sc, &mut [&mut sink]).expect("run");
-            black_box(
-                sink.finish_file(&RunEnd::of(&result), &path)
-                    .expect("finish"),
-            )
+            black_box(sink.finish_file(&RunEnd::of(&result)).expect("finish"))
         })
     });
     group.finish();

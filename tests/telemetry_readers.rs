@@ -37,7 +37,7 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
         let mut frames: Vec<Frame> = Vec::new();
         let mut rec = |f: &Frame| frames.push(*f);
         let result = run_scenario(&sc, &mut [&mut sink, &mut rec]).unwrap();
-        let summary = sink.finish_file(&RunEnd::of(&result), &path).unwrap();
+        let summary = sink.finish_file(&RunEnd::of(&result)).unwrap();
         let at = |t_s: f64| {
             frames
                 .iter()

@@ -58,9 +58,7 @@ fn logged_run(
     };
     let result =
         run_scenario_until(&sc, &mut [&mut sink, &mut recorder], Some(&stop)).expect("run");
-    let summary = sink
-        .finish_file(&RunEnd::of(&result), &path)
-        .expect("finish");
+    let summary = sink.finish_file(&RunEnd::of(&result)).expect("finish");
     let file = read_file(&path).expect("read back");
     Logged {
         scenario: sc,
@@ -514,7 +512,7 @@ fn an_existing_file_is_kept_unless_forced() {
     assert!(e.to_string().contains("--force"), "{e}");
     assert_eq!(std::fs::read(&path).unwrap(), b"precious");
     let sink = McapSink::create(&path, true, &sc, &prov, McapOptions::default()).unwrap();
-    sink.finish_file(&RunEnd::Failed("nothing run".into()), &path)
+    sink.finish_file(&RunEnd::Failed("nothing run".into()))
         .unwrap();
     let file = read_file(&path).unwrap();
     let (text, _) = last_log(&file);

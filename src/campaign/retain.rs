@@ -180,7 +180,7 @@ impl McapRun {
     /// Finish the file with the run's end and move it into place.
     pub fn finish_run(self, result: &RunResult) -> Result<Vec<PathBuf>, CampaignError> {
         self.sink
-            .finish_file(&RunEnd::of(result), &self.tmp)
+            .finish_file(&RunEnd::of(result))
             .map_err(|e| io_err(&self.tmp, e))?;
         std::fs::rename(&self.tmp, &self.path).map_err(|e| io_err(&self.path, e))?;
         let mut written = vec![self.path.clone()];

@@ -19,7 +19,9 @@ pub struct RunArgs {
     /// Print one JSON object (`scenario`, `status`, `metrics`, `wall_s`) instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Log every channel of the run to this MCAP file (parent directories are created).
+    /// Log every channel of the run to this MCAP file (parent directories are created). It is
+    /// written as `PATH.PID.partial` and takes its name when complete; a failed file is
+    /// removed, and only a killed process leaves the partial file (see `flightbench recover`).
     #[arg(long, value_name = "PATH")]
     pub mcap: Option<PathBuf>,
     /// Replace an existing MCAP file.
@@ -51,7 +53,7 @@ pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     let sc = Scenario::load(&args.scenario, &args.overrides)?;
     let (result, signal_code) = match &args.mcap {
-        Some(path) => run_logged(&sc, path, args.force, args.mcap_every)?,
+        Some(path) => run_logged(&sc, &args.scenario, path, args.force, args.mcap_every)?,
         None => (run_scenario(&sc, &mut [])?, None),
     };
     if args.json {
@@ -69,10 +71,17 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
 /// code of a run stopped by a signal (128 + its number).
 fn run_logged(
     sc: &Scenario,
+    scenario_arg: &str,
     path: &Path,
     force: bool,
     every: u64,
 ) -> anyhow::Result<(RunResult, Option<i32>)> {
+    // Never over the scenario file itself, a campaign's file or (without --force) any file.
+    let inputs: Vec<&Path> = Some(Path::new(scenario_arg))
+        .filter(|p| p.is_file())
+        .into_iter()
+        .collect();
+    flightbench::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
     // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
     // hand-over than it overlaps (`benches/telemetry.rs`: 189 ms vs 103 ms for 30 s of Herbst).
@@ -90,7 +99,7 @@ fn run_logged(
         Err(e) => RunEnd::Failed(e.to_string()),
     };
     let summary = sink
-        .finish_file(&end, path)
+        .finish_file(&end)
         .with_context(|| format!("writing {}", path.display()))?;
     let result = result?;
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);

@@ -26,6 +26,31 @@ pub enum TelemetryError {
     NotMcap { path: PathBuf },
     #[error("{path}: incomplete MCAP file: {what}")]
     Incomplete { path: PathBuf, what: String },
+    #[error("{path}: not a readable MCAP file: {what} (record at byte {offset})")]
+    Corrupt {
+        path: PathBuf,
+        offset: u64,
+        what: String,
+    },
+    #[error("{error}; the incomplete file {} was removed", partial.display())]
+    Removed {
+        partial: PathBuf,
+        error: Box<TelemetryError>,
+    },
+    #[error(transparent)]
+    Clobber(#[from] crate::clobber::Clobber),
+    #[error(
+        "{path}: message {sequence} on topic `{topic}` at log time {log_time} ns comes after one \
+         at {previous} ns (`{previous_topic}`): the file is not in log-time order"
+    )]
+    Unordered {
+        path: PathBuf,
+        topic: String,
+        sequence: u32,
+        log_time: u64,
+        previous: u64,
+        previous_topic: String,
+    },
     #[error("MCAP write failed on topic `{topic}`: {source}")]
     Write {
         topic: String,
@@ -89,7 +114,7 @@ pub enum TelemetryError {
 }
 
 impl TelemetryError {
-    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
             source,

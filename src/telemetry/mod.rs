@@ -8,6 +8,8 @@
 //! * [`writer`] — [`McapSink`], a [`crate::sim::runner::Sink`] that writes zstd-chunked,
 //!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
 //!   transforms, a scene, log events).
+//!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
+//!   the first error from it, and a failed file is removed.
 //! * [`read`] — CRC-validated, panic-free reading through the `mcap` sans-io reader;
 //!   [`export`] — message paths and CSV.
 //!
@@ -24,7 +26,7 @@
 //!     Ok(r) => RunEnd::of(r),
 //!     Err(e) => RunEnd::Failed(e.to_string()),
 //! };
-//! sink.finish_file(&end, path)?; // always, also after a divergence
+//! sink.finish_file(&end)?; // always, also after a divergence
 //! let file = flightbench::telemetry::read::read_file(path)?;
 //! assert!(file.statistics.message_count > 0);
 //! # Ok(()) }

@@ -5,6 +5,17 @@
 //! A run ends with [`McapSink::finish`], which must be called explicitly — also after a
 //! divergence or an interruption — and reports any error met while logging: the sink writes
 //! a final `foxglove.Log` record saying why the run ended, then the summary and indexes.
+//!
+//! I/O errors (a full disk, a vanished device) are errors, never panics: the `mcap` writer
+//! writes through a [`Guarded`] output that records the first error, swallows every byte after
+//! it and answers seeks from its own position count, so the `mcap` crate never sees the error
+//! (after one it would panic on the next call or on drop). The sink stops logging at the next
+//! frame and [`McapSink::finish`] reports the error with the file's path.
+//!
+//! [`McapSink::create`] writes to a temporary `NAME.PID.partial` beside the file and moves it
+//! into place only when the file is complete; a failed or abandoned file is removed (so a full
+//! disk is not left full), and only a killed process leaves the partial file behind — for
+//! `flightbench recover` ([`super::recover`]).
 
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
@@ -24,8 +35,221 @@ use mcap::records::MessageHeader;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
-use std::path::Path;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, OnceLock};
+
+/// The first I/O error of a [`Guarded`] output, shared with whoever watches it.
+#[derive(Debug, Clone, Default)]
+pub struct IoFault(Arc<OnceLock<(std::io::ErrorKind, Option<i32>, String)>>);
+
+impl IoFault {
+    /// Whether an error has occurred.
+    pub fn failed(&self) -> bool {
+        self.0.get().is_some()
+    }
+
+    /// The first error, as a fresh `io::Error` (an OS error keeps its code and text).
+    pub fn error(&self) -> Option<std::io::Error> {
+        self.0.get().map(|(kind, raw, text)| match raw {
+            Some(code) => std::io::Error::from_raw_os_error(*code),
+            None => std::io::Error::new(*kind, text.clone()),
+        })
+    }
+
+    fn record(&self, e: &std::io::Error) {
+        let _ = self.0.set((e.kind(), e.raw_os_error(), e.to_string()));
+    }
+}
+
+/// A writer that never fails: the first error of `inner` is recorded in [`IoFault`], every
+/// later byte is swallowed and seeks are answered from the position count, so a writer above
+/// it (the `mcap` crate's, which panics after an inner error) carries on consistently to its
+/// end. Whoever owns the output checks [`Guarded::fault`] and reports the error.
+#[derive(Debug)]
+pub struct Guarded<W> {
+    inner: W,
+    fault: IoFault,
+    pos: u64,
+    end: u64,
+}
+
+impl<W> Guarded<W> {
+    pub fn new(inner: W) -> Self {
+        Self {
+            inner,
+            fault: IoFault::default(),
+            pos: 0,
+            end: 0,
+        }
+    }
+
+    pub fn fault(&self) -> &IoFault {
+        &self.fault
+    }
+
+    pub fn into_inner(self) -> W {
+        self.inner
+    }
+
+    fn advance(&mut self, n: usize) {
+        self.pos += n as u64;
+        self.end = self.end.max(self.pos);
+    }
+}
+
+impl<W: Write> Write for Guarded<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if !self.fault.failed() {
+            loop {
+                match self.inner.write(buf) {
+                    Ok(n) => {
+                        self.advance(n);
+                        return Ok(n);
+                    }
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => {
+                        self.fault.record(&e);
+                        break;
+                    }
+                }
+            }
+        }
+        self.advance(buf.len());
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if !self.fault.failed() {
+            if let Err(e) = self.inner.flush() {
+                self.fault.record(&e);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<W: Seek> Seek for Guarded<W> {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        if !self.fault.failed() {
+            match self.inner.seek(to) {
+                Ok(p) => {
+                    self.pos = p;
+                    self.end = self.end.max(p);
+                    return Ok(p);
+                }
+                Err(e) => self.fault.record(&e),
+            }
+        }
+        let target = match to {
+            SeekFrom::Start(p) => Some(p),
+            SeekFrom::Current(d) => self.pos.checked_add_signed(d),
+            SeekFrom::End(d) => self.end.checked_add_signed(d),
+        };
+        // A seek before the start is refused as the OS would; nothing is written any more.
+        let p = target.ok_or_else(|| std::io::Error::from(std::io::ErrorKind::InvalidInput))?;
+        self.pos = p;
+        self.end = self.end.max(p);
+        Ok(p)
+    }
+}
+
+/// The temporary name a file is written under until it is complete: `NAME.PID.partial`
+/// beside it.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| String::from("out.mcap"));
+    path.with_file_name(format!("{name}.{}.partial", std::process::id()))
+}
+
+/// A file written under [`partial_path`]: removed on drop unless [`PartialFile::commit`] moved
+/// it into place.
+#[derive(Debug)]
+pub struct PartialFile {
+    pub path: PathBuf,
+    pub partial: PathBuf,
+    force: bool,
+    done: bool,
+}
+
+impl PartialFile {
+    /// Create the partial file of `path` (and its parent directories). Without `force` an
+    /// existing `path` is refused up front (and again when moving into place).
+    pub fn create(path: &Path, force: bool) -> Result<(Self, File), TelemetryError> {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|e| TelemetryError::io(parent, e))?;
+        }
+        if !force && std::fs::symlink_metadata(path).is_ok() {
+            return Err(TelemetryError::Exists {
+                path: path.to_path_buf(),
+            });
+        }
+        let partial = partial_path(path);
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .read(true)
+            .create(true)
+            .truncate(true)
+            .open(&partial)
+            .map_err(|e| TelemetryError::io(&partial, e))?;
+        Ok((
+            Self {
+                path: path.to_path_buf(),
+                partial,
+                force,
+                done: false,
+            },
+            file,
+        ))
+    }
+
+    /// Move the complete file into place (without `force`, never over a file that appeared
+    /// meanwhile).
+    pub fn commit(mut self) -> Result<(), TelemetryError> {
+        if self.force {
+            std::fs::rename(&self.partial, &self.path)
+                .map_err(|e| TelemetryError::io(&self.path, e))?;
+        } else {
+            match std::fs::hard_link(&self.partial, &self.path) {
+                Ok(()) => {
+                    let _ = std::fs::remove_file(&self.partial);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    return Err(TelemetryError::Exists {
+                        path: self.path.clone(),
+                    })
+                }
+                // A filesystem without hard links: the up-front check has to do.
+                Err(_) => std::fs::rename(&self.partial, &self.path)
+                    .map_err(|e| TelemetryError::io(&self.path, e))?,
+            }
+        }
+        self.done = true;
+        Ok(())
+    }
+
+    /// Remove the partial file and wrap `error` to say so.
+    pub fn abandon(mut self, error: TelemetryError) -> TelemetryError {
+        self.done = true;
+        match std::fs::remove_file(&self.partial) {
+            Ok(()) => TelemetryError::Removed {
+                partial: self.partial.clone(),
+                error: Box::new(error),
+            },
+            Err(_) => error,
+        }
+    }
+}
+
+impl Drop for PartialFile {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = std::fs::remove_file(&self.partial);
+        }
+    }
+}
 
 /// Writer options. Defaults: zstd level 1 (the full-precision doubles of a run gain only ~6 %
 /// from level 3 at 2.5× the compression time), single-threaded compression (campaigns run one
@@ -108,7 +332,13 @@ struct Events {
 
 /// An MCAP file being written from frames.
 pub struct McapSink<W: Write + Seek> {
-    writer: Option<mcap::Writer<W>>,
+    writer: Option<mcap::Writer<Guarded<W>>>,
+    /// The first I/O error of the output (the sink stops at the next frame after one).
+    fault: IoFault,
+    /// The file's name in errors.
+    name: PathBuf,
+    /// The partial file of [`McapSink::create`], moved into place when finished.
+    partial: Option<PartialFile>,
     topics: Vec<TopicInfo>,
     channel_ids: Vec<u16>,
     sequences: Vec<u32>,
@@ -131,8 +361,9 @@ pub struct McapSink<W: Write + Seek> {
 }
 
 impl McapSink<BufWriter<File>> {
-    /// Create `path` (and its parent directories) for a run of `scenario`. Refuses to replace an
-    /// existing file unless `force`.
+    /// Start the file `path` (creating its parent directories) for a run of `scenario`: written
+    /// as `NAME.PID.partial` beside it and moved into place by [`McapSink::finish_file`].
+    /// Refuses to replace an existing file unless `force`.
     pub fn create(
         path: &Path,
         force: bool,
@@ -140,36 +371,34 @@ impl McapSink<BufWriter<File>> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
-        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|e| TelemetryError::io(parent, e))?;
-        }
-        let mut open = std::fs::OpenOptions::new();
-        open.write(true).read(true);
-        if force {
-            open.create(true).truncate(true);
-        } else {
-            open.create_new(true);
-        }
-        let file = open.open(path).map_err(|e| {
-            if e.kind() == std::io::ErrorKind::AlreadyExists {
-                TelemetryError::Exists {
-                    path: path.to_path_buf(),
-                }
-            } else {
-                TelemetryError::io(path, e)
+        let (partial, file) = PartialFile::create(path, force)?;
+        match Self::with_name(BufWriter::new(file), path, scenario, provenance, options) {
+            Ok(mut sink) => {
+                sink.partial = Some(partial);
+                Ok(sink)
             }
-        })?;
-        Self::new(BufWriter::new(file), scenario, provenance, options)
+            Err(e) => Err(partial.abandon(e)),
+        }
     }
 
-    /// [`McapSink::finish`], then flush the file (an error there is reported too).
-    pub fn finish_file(self, end: &RunEnd, path: &Path) -> Result<WriteSummary, TelemetryError> {
-        let (summary, out) = self.finish_into_inner(end)?;
-        let file = out
-            .into_inner()
-            .map_err(|e| TelemetryError::io(path, e.into_error()))?;
-        file.sync_all().map_err(|e| TelemetryError::io(path, e))?;
-        Ok(summary)
+    /// [`McapSink::finish`], flush and sync the file and move it into place. On any error
+    /// (also one met while logging) the partial file is removed and the error says so.
+    pub fn finish_file(mut self, end: &RunEnd) -> Result<WriteSummary, TelemetryError> {
+        let partial = self.partial.take();
+        let name = self.name.clone();
+        let done = self.finish_into_inner(end).and_then(|(summary, out)| {
+            let file = out
+                .into_inner()
+                .map_err(|e| TelemetryError::io(&name, e.into_error()))?;
+            file.sync_all().map_err(|e| TelemetryError::io(&name, e))?;
+            Ok(summary)
+        });
+        match (done, partial) {
+            (Ok(summary), Some(p)) => p.commit().map(|()| summary),
+            (Ok(summary), None) => Ok(summary),
+            (Err(e), Some(p)) => Err(p.abandon(e)),
+            (Err(e), None) => Err(e),
+        }
     }
 }
 
@@ -189,6 +418,22 @@ impl<W: Write + Seek> McapSink<W> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
+        Self::with_name(
+            out,
+            Path::new("<MCAP output>"),
+            scenario,
+            provenance,
+            options,
+        )
+    }
+
+    fn with_name(
+        out: W,
+        name: &Path,
+        scenario: &Scenario,
+        provenance: &Provenance,
+        options: McapOptions,
+    ) -> Result<Self, TelemetryError> {
         if options.log_every_steps == 0 {
             return Err(TelemetryError::Option {
                 field: "log_every_steps",
@@ -204,6 +449,8 @@ impl<W: Write + Seek> McapSink<W> {
             .compression_threads(options.compression_threads)
             .chunk_size(Some(options.chunk_size))
             .library(format!("flightbench {}", super::provenance::CRATE_VERSION));
+        let out = Guarded::new(out);
+        let fault = out.fault().clone();
         let mut writer = opts.create(out).map_err(write_err("<header>"))?;
         let topics = topics::all();
         let mut channel_ids = Vec::with_capacity(topics.len());
@@ -252,8 +499,14 @@ impl<W: Write + Seek> McapSink<W> {
                 .map_err(write_err("<attachment>"))?;
         }
         let n = topics.len();
+        if let Some(e) = fault.error() {
+            return Err(TelemetryError::io(name, e));
+        }
         let mut sink = Self {
             writer: Some(writer),
+            fault,
+            name: name.to_path_buf(),
+            partial: None,
             topics,
             channel_ids,
             sequences: vec![0; n],
@@ -285,6 +538,9 @@ impl<W: Write + Seek> McapSink<W> {
         msg: &M,
     ) -> Result<(), TelemetryError> {
         let writer = self.writer.as_mut().ok_or(TelemetryError::Finished)?;
+        if let Some(e) = self.fault.error() {
+            return Err(TelemetryError::io(&self.name, e));
+        }
         let topic = self.topics[index].topic;
         self.buf.clear();
         msg.encode(&mut self.buf)
@@ -503,6 +759,11 @@ impl<W: Write + Seek> McapSink<W> {
         let mut writer = self.writer.take().ok_or(TelemetryError::Finished)?;
         let summary = writer.finish().map_err(write_err("<summary>"));
         let out = writer.into_inner();
+        // An I/O error is the cause of whatever failed after it: reported first.
+        if let Some(e) = out.fault().error() {
+            return Err(TelemetryError::io(&self.name, e));
+        }
+        let out = out.into_inner();
         if let Some(e) = logging_error {
             return Err(e);
         }
@@ -533,10 +794,10 @@ impl<W: Write + Seek> McapSink<W> {
 }
 
 impl<W: Write + Seek> Sink for McapSink<W> {
-    /// Log the frame; after the first error the sink stops writing and keeps the error for
-    /// [`McapSink::finish`].
+    /// Log the frame; after the first error (also an I/O error of the output) the sink stops
+    /// writing and keeps the error for [`McapSink::finish`].
     fn observe(&mut self, frame: &Frame) {
-        if self.error.is_none() {
+        if self.error.is_none() && !self.fault.failed() {
             if let Err(e) = self.log_frame(frame) {
                 self.error = Some(e);
             }
