@@ -131,6 +131,7 @@ fn export_writes_the_chosen_paths_as_csv() {
         "/plant/state.alpha_deg,/control/estimator.theta2_hat[1],/plant/actuators.dyl.position_deg",
         "--csv",
         s(&csv),
+        "--force",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let body = std::fs::read_to_string(&csv).unwrap();
@@ -254,7 +255,7 @@ fn assert_clear_failure(path: &Path, expect: &str) {
 }
 
 #[test]
-fn truncated_files_are_clear_errors() {
+fn truncated_files_are_listed_as_far_as_readable_and_exported_with_a_warning() {
     let bytes = std::fs::read(herbst_file()).unwrap();
     let n = bytes.len();
     for (name, len) in [
@@ -266,7 +267,45 @@ fn truncated_files_are_clear_errors() {
     ] {
         let path = dir().join(format!("truncated-{name}.mcap"));
         std::fs::write(&path, &bytes[..len]).unwrap();
-        assert_clear_failure(&path, "");
+        // inspect: what it holds, a warning, the way to a valid file, and exit 1.
+        let o = flightbench(&["inspect", s(&path)]);
+        let (out, err) = (text(&o.stdout), text(&o.stderr));
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(out.starts_with("WARNING: "), "{name}: {out}");
+        assert!(
+            err.starts_with("error: ") && err.contains(s(&path)) && err.contains("incomplete"),
+            "{name}: {err}"
+        );
+        assert!(
+            err.contains(&format!("flightbench recover {} OUT", s(&path))),
+            "{name}: {err}"
+        );
+        // export: the recovered messages, with a warning (nothing to export before a chunk).
+        let csv = dir().join(format!("truncated-{name}.csv"));
+        let o = flightbench(&[
+            "export",
+            s(&path),
+            "--paths",
+            "/plant/state.alpha_deg",
+            "--csv",
+            s(&csv),
+            "--force",
+        ]);
+        let err = text(&o.stderr);
+        assert!(!err.contains("panicked"), "{name}: {err}");
+        assert!(
+            err.contains("warning: ") && err.contains(s(&path)),
+            "{name}: {err}"
+        );
+        if len > 1000 {
+            assert_eq!(o.status.code(), Some(0), "{name}: {err}");
+            let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
+            assert!(rows > 1, "{name}: {rows} lines");
+        } else {
+            assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+            assert!(err.contains("unknown topic"), "{name}: {err}");
+        }
     }
 }
 
@@ -332,7 +371,12 @@ fn inspect_and_export_into_a_closed_pipe_end_quietly() {
         let o = child.wait_with_output().unwrap();
         let err = text(&o.stderr);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
-        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+        // Quietly: done (exit 0), or ended by SIGPIPE as a Unix filter is (the default action
+        // the binary restores), with nothing on stderr.
+        use std::os::unix::process::ExitStatusExt as _;
+        let quiet = o.status.code() == Some(0)
+            || (o.status.signal() == Some(libc::SIGPIPE) && err.is_empty());
+        assert!(quiet, "{args:?}: {:?} {err}", o.status);
     }
 }
 

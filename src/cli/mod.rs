@@ -44,6 +44,8 @@ pub enum Command {
     Inspect(telemetry::InspectArgs),
     /// Export chosen message paths of an MCAP file to CSV.
     Export(telemetry::ExportArgs),
+    /// Write a valid, indexed MCAP file from a truncated or damaged one (e.g. a killed run's).
+    Recover(telemetry::RecoverArgs),
     /// Run the sixteen built-in scenarios (eight per airframe) and compare with the paper's Table 2
     /// and conclusions.
     Paper(paper::PaperArgs),
@@ -121,6 +123,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Golden { command } => golden::run(&command),
         Command::Inspect(args) => telemetry::inspect(&args),
         Command::Export(args) => telemetry::export(&args),
+        Command::Recover(args) => telemetry::recover(&args),
         Command::Campaign { command } => campaign::run(command),
     }
 }

@@ -1,8 +1,11 @@
-//! `flightbench inspect` and `flightbench export`: reading MCAP files back.
+//! `flightbench inspect`, `flightbench export` and `flightbench recover`: reading MCAP files
+//! back. All three stream the file (memory bounded by a chunk, not by the file's length).
 
-use flightbench::telemetry::export::{write_csv, MessagePath};
-use flightbench::telemetry::read::{read_file, Inspection};
+use flightbench::telemetry::export::{CsvExport, MessagePath};
+use flightbench::telemetry::read::{scan_file, validate, Contents, DecodeAll, Inspection, Mode};
+use flightbench::telemetry::writer::PartialFile;
 use flightbench::telemetry::TelemetryError;
+use std::io::{BufWriter, Seek, Write};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -22,24 +25,72 @@ pub struct ExportArgs {
     /// CSV file to write (`-` for standard output).
     #[arg(long, value_name = "OUT")]
     pub csv: PathBuf,
+    /// Replace an existing CSV file (never the MCAP file read).
+    #[arg(long)]
+    pub force: bool,
 }
 
-/// Validate every CRC, decode every message with its embedded schema, print the summary.
+#[derive(Debug, clap::Args)]
+pub struct RecoverArgs {
+    /// A truncated or damaged MCAP file (e.g. the `NAME.PID.partial` a killed `run --mcap`
+    /// left behind).
+    pub input: PathBuf,
+    /// The valid, indexed MCAP file to write.
+    pub output: PathBuf,
+    /// Replace an existing OUT (never IN).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// What to say of a file that is not complete.
+fn incomplete(c: &Contents) -> TelemetryError {
+    match c.corruption() {
+        Some(e) => e,
+        None => TelemetryError::Incomplete {
+            path: c.path.clone(),
+            what: c
+                .truncation
+                .as_ref()
+                .map_or_else(String::new, |t| t.reason.clone()),
+        },
+    }
+}
+
+/// Check every CRC, decode every message with its embedded schema, print the summary. A file
+/// without summary or footer is listed as far as it is readable, with a warning, and exits 1.
 pub fn inspect(args: &InspectArgs) -> anyhow::Result<i32> {
-    let file = read_file(&args.path)?;
-    let decoded = file.decode_all()?;
+    let mut decode = DecodeAll::default();
+    let c = scan_file(&args.path, Mode::Recover, &mut decode)?;
+    if let Some(e) = c.corruption() {
+        return Err(e.into());
+    }
+    if c.complete() {
+        validate(&c).map_err(|what| TelemetryError::Incomplete {
+            path: c.path.clone(),
+            what,
+        })?;
+    }
     let text = Inspection {
-        file: &file,
-        decoded,
+        contents: &c,
+        decoded: decode.decoded,
     }
     .to_string();
     write_stdout(text.as_bytes())?;
-    Ok(0)
+    if c.complete() {
+        Ok(0)
+    } else {
+        eprintln!(
+            "error: {} (listed above: what it holds up to there; `flightbench recover {} OUT` \
+             writes it to a valid file)",
+            incomplete(&c),
+            args.path.display()
+        );
+        Ok(1)
+    }
 }
 
 /// Write to standard output; a closed pipe (`inspect … | head`) ends the output quietly.
 fn write_stdout(bytes: &[u8]) -> Result<(), TelemetryError> {
-    use std::io::Write as _;
     let mut out = std::io::stdout().lock();
     match out.write_all(bytes).and_then(|()| out.flush()) {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(TelemetryError::Io {
@@ -50,7 +101,33 @@ fn write_stdout(bytes: &[u8]) -> Result<(), TelemetryError> {
     }
 }
 
-/// Chosen message paths to CSV; nothing is written unless every path resolves.
+/// Standard output that ends quietly at a closed pipe.
+struct Stdout(std::io::StdoutLock<'static>, bool);
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.1 {
+            return Ok(buf.len());
+        }
+        match self.0.write_all(buf) {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                self.1 = true;
+                Ok(buf.len())
+            }
+            r => r.map(|()| buf.len()),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        match self.0.flush() {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+            r => r,
+        }
+    }
+}
+
+/// Chosen message paths to CSV, streamed; nothing is written unless every path resolves. A
+/// truncated file's recovered messages are exported, with a warning.
 pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     let paths = args
         .paths
@@ -61,27 +138,103 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     if paths.is_empty() {
         anyhow::bail!("--paths names no message path");
     }
-    let file = read_file(&args.path)?;
-    let mut csv = Vec::new();
-    let rows = write_csv(&file, &paths, &mut csv)?;
-    if args.csv.as_os_str() == "-" {
-        write_stdout(&csv)?;
-    } else {
-        if let Some(parent) = args.csv.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|e| TelemetryError::Io {
-                path: parent.to_path_buf(),
-                source: e,
-            })?;
+    let warn = |c: &Contents| {
+        if !c.complete() {
+            eprintln!(
+                "warning: {}; exported the {} messages recovered before byte {} (`flightbench \
+                 recover {} OUT` writes a valid file)",
+                incomplete(c),
+                c.message_count,
+                c.used_bytes,
+                args.path.display()
+            );
         }
-        std::fs::write(&args.csv, &csv).map_err(|e| TelemetryError::Io {
-            path: args.csv.clone(),
-            source: e,
-        })?;
-        eprintln!(
-            "wrote {}: {rows} rows × {} paths",
-            args.csv.display(),
-            paths.len()
-        );
+    };
+    let scan = |export: &mut CsvExport<'_>| -> Result<Contents, TelemetryError> {
+        let c = scan_file(&args.path, Mode::Recover, export)?;
+        match c.corruption() {
+            Some(e) => Err(e),
+            None => Ok(c),
+        }
+    };
+    if args.csv.as_os_str() == "-" {
+        let mut out = Stdout(std::io::stdout().lock(), false);
+        let mut export = CsvExport::new(&paths, &mut out);
+        let c = match scan(&mut export) {
+            Err(e @ TelemetryError::Unordered { .. }) => {
+                anyhow::bail!("{e}; export such a file with `--csv FILE`")
+            }
+            r => r?,
+        };
+        warn(&c);
+        export.finish(&c)?;
+        return Ok(0);
     }
+    flightbench::clobber::check(&args.csv, &[&args.path], args.force)
+        .map_err(TelemetryError::from)?;
+    let (partial, file) = PartialFile::create(&args.csv, args.force)?;
+    let name = args.csv.clone();
+    let result = (|| {
+        let mut out = BufWriter::new(file);
+        let mut export = CsvExport::new(&paths, &mut out);
+        let (c, rows) = match scan(&mut export) {
+            Ok(c) => {
+                warn(&c);
+                let rows = export.finish(&c)?;
+                (c, rows)
+            }
+            // Not in log-time order: start again, rows sorted in memory.
+            Err(TelemetryError::Unordered { .. }) => {
+                drop(export);
+                out.rewind()
+                    .and_then(|()| out.get_ref().set_len(0))
+                    .map_err(|e| TelemetryError::io(&name, e))?;
+                let mut export = CsvExport::sorted(&paths, &mut out);
+                let c = scan(&mut export)?;
+                warn(&c);
+                let rows = export.finish(&c)?;
+                (c, rows)
+            }
+            Err(e) => return Err(e),
+        };
+        let file = out
+            .into_inner()
+            .map_err(|e| TelemetryError::io(&name, e.into_error()))?;
+        file.sync_all().map_err(|e| TelemetryError::io(&name, e))?;
+        Ok((c, rows))
+    })();
+    let (c, rows) = match result {
+        Ok(x) => x,
+        Err(e) => {
+            drop(partial);
+            return Err(rename_csv_errors(e, &args.csv).into());
+        }
+    };
+    partial.commit()?;
+    eprintln!(
+        "wrote {}: {rows} rows × {} paths",
+        args.csv.display(),
+        paths.len()
+    );
+    Ok(0)
+}
+
+/// Errors of the CSV sink name the CSV file.
+fn rename_csv_errors(e: TelemetryError, csv: &std::path::Path) -> TelemetryError {
+    match e {
+        TelemetryError::Io { path, source } if path.as_os_str() == "<csv output>" => {
+            TelemetryError::Io {
+                path: csv.to_path_buf(),
+                source,
+            }
+        }
+        e => e,
+    }
+}
+
+/// Write a valid MCAP file from what a truncated or damaged one holds.
+pub fn recover(args: &RecoverArgs) -> anyhow::Result<i32> {
+    let r = flightbench::telemetry::recover::recover(&args.input, &args.output, args.force)?;
+    write_stdout(r.to_string().as_bytes())?;
     Ok(0)
 }

@@ -4,13 +4,19 @@
 //! `/control/estimator.theta2_hat[1]`, `/plant/actuators.de.position_deg`. Paths are resolved
 //! against the schemas embedded in the file, so an unknown field is an error that lists the
 //! fields that do exist there.
+//!
+//! [`CsvExport`] is a [`Visitor`] of [`super::read::scan`]: rows are written as the file is
+//! read, so memory does not grow with the file (one row, one descriptor per topic). A row is
+//! complete when a later log time arrives; a message earlier than the row being assembled
+//! (a file not in log-time order) is [`TelemetryError::Unordered`] in that mode, and
+//! [`CsvExport::sorted`] collects the rows in memory instead for such a file.
 
 use super::error::TelemetryError;
-use super::read::McapFile;
+use super::read::{Contents, McapFile, MessageRef, Visitor};
 use prost_reflect::{
     DynamicMessage, FieldDescriptor, Kind, MessageDescriptor, ReflectMessage, Value,
 };
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 
 /// One step of a path: a field, optionally indexed.
@@ -271,4 +277,233 @@ pub fn read_paths(file: &McapFile, paths: &[MessagePath]) -> Result<Vec<Series>,
         }
     }
     Ok(out)
+}
+
+fn csv_header(paths: &[MessagePath]) -> String {
+    let mut header = String::from("log_time_ns,t_s");
+    for p in paths {
+        header.push(',');
+        header.push_str(&p.text);
+    }
+    header.push('\n');
+    header
+}
+
+fn csv_row(line: &mut Vec<u8>, t: u64, values: &[Option<f64>]) {
+    let _ = write!(line, "{t},{}", t as f64 / 1e9);
+    for v in values {
+        line.push(b',');
+        if let Some(v) = v {
+            let _ = write!(line, "{v:?}");
+        }
+    }
+    line.push(b'\n');
+}
+
+enum Rows {
+    /// The row being assembled (its log time and values).
+    Stream(Option<(u64, Vec<Option<f64>>)>),
+    /// Every row, for a file not in log-time order.
+    Sorted(BTreeMap<u64, Vec<Option<f64>>>),
+}
+
+/// Streams the chosen paths of a scanned file as CSV (the format of [`write_csv`]). Nothing
+/// reaches `out` before every path has resolved against its topic's schema.
+pub struct CsvExport<'a> {
+    paths: &'a [MessagePath],
+    out: &'a mut dyn Write,
+    by_topic: BTreeMap<&'a str, Vec<usize>>,
+    /// Per channel id: its descriptor and the paths it feeds (`None`: not exported).
+    channels: BTreeMap<u16, Option<(MessageDescriptor, Vec<usize>)>>,
+    resolved: BTreeSet<&'a str>,
+    /// Output held back until every topic has resolved.
+    pending: Option<Vec<u8>>,
+    rows: Rows,
+    line: Vec<u8>,
+    count: u64,
+    /// The topic of the row being assembled (for an out-of-order error).
+    last_topic: String,
+    scratch: Vec<(usize, Option<f64>)>,
+}
+
+impl<'a> CsvExport<'a> {
+    /// Rows written as the file is read (it must be in log-time order).
+    pub fn new(paths: &'a [MessagePath], out: &'a mut dyn Write) -> Self {
+        let mut by_topic: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for (j, p) in paths.iter().enumerate() {
+            by_topic.entry(p.topic.as_str()).or_default().push(j);
+        }
+        Self {
+            paths,
+            out,
+            by_topic,
+            channels: BTreeMap::new(),
+            resolved: BTreeSet::new(),
+            pending: Some(Vec::new()),
+            rows: Rows::Stream(None),
+            line: Vec::new(),
+            count: 0,
+            last_topic: String::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Rows collected in memory and written sorted at the end (any order of messages).
+    pub fn sorted(paths: &'a [MessagePath], out: &'a mut dyn Write) -> Self {
+        let mut me = Self::new(paths, out);
+        me.rows = Rows::Sorted(BTreeMap::new());
+        me
+    }
+
+    fn emit(&mut self, t: u64, values: &[Option<f64>]) -> Result<(), TelemetryError> {
+        self.line.clear();
+        csv_row(&mut self.line, t, values);
+        self.count += 1;
+        match &mut self.pending {
+            Some(p) => p.extend_from_slice(&self.line),
+            None => self
+                .out
+                .write_all(&self.line)
+                .map_err(|e| TelemetryError::io("<csv output>", e))?,
+        }
+        Ok(())
+    }
+
+    fn release(&mut self) -> Result<(), TelemetryError> {
+        if let Some(p) = self.pending.take() {
+            let io = |e| TelemetryError::io("<csv output>", e);
+            self.out
+                .write_all(csv_header(self.paths).as_bytes())
+                .map_err(io)?;
+            self.out.write_all(&p).map_err(io)?;
+        }
+        Ok(())
+    }
+
+    /// The channel's descriptor and paths, resolved (and checked) on its first message.
+    fn resolve(&mut self, c: &Contents, channel_id: u16) -> Result<(), TelemetryError> {
+        if self.channels.contains_key(&channel_id) {
+            return Ok(());
+        }
+        let topic = c
+            .channels
+            .get(&channel_id)
+            .map(|ch| ch.topic.as_str())
+            .unwrap_or("");
+        let entry = match self.by_topic.get_key_value(topic) {
+            Some((&t, js)) => {
+                let js = js.clone();
+                let desc = c.descriptor(channel_id)?;
+                for &j in &js {
+                    check_path(&self.paths[j], &desc)?;
+                }
+                self.resolved.insert(t);
+                Some((desc, js))
+            }
+            None => None,
+        };
+        self.channels.insert(channel_id, entry);
+        if self.resolved.len() == self.by_topic.len() {
+            self.release()?;
+        }
+        Ok(())
+    }
+
+    /// Write what is left; an exported topic the file never had is an error (and nothing was
+    /// written). Returns the number of rows.
+    pub fn finish(mut self, c: &Contents) -> Result<u64, TelemetryError> {
+        if let Some((topic, js)) = self
+            .by_topic
+            .iter()
+            .find(|(t, _)| !self.resolved.contains(*t))
+        {
+            return Err(TelemetryError::UnknownTopic {
+                path: self.paths[js[0]].text.clone(),
+                topic: topic.to_string(),
+                available: c.topics().join(", "),
+            });
+        }
+        match std::mem::replace(&mut self.rows, Rows::Stream(None)) {
+            Rows::Stream(Some((t, values))) => self.emit(t, &values)?,
+            Rows::Stream(None) => {}
+            Rows::Sorted(rows) => {
+                for (t, values) in &rows {
+                    self.emit(*t, values)?;
+                }
+            }
+        }
+        self.release()?;
+        self.out
+            .flush()
+            .map_err(|e| TelemetryError::io("<csv output>", e))?;
+        Ok(self.count)
+    }
+}
+
+impl Visitor for CsvExport<'_> {
+    fn message(&mut self, c: &Contents, m: &MessageRef<'_>) -> Result<(), TelemetryError> {
+        self.resolve(c, m.channel_id)?;
+        let paths = self.paths;
+        let mut vals = std::mem::take(&mut self.scratch);
+        vals.clear();
+        if let Some(Some((desc, js))) = self.channels.get(&m.channel_id) {
+            let msg = c.decode(desc, m)?;
+            vals.extend(js.iter().map(|&j| (j, value_at(&msg, &paths[j]))));
+        } else {
+            self.scratch = vals;
+            return Ok(());
+        }
+        let n = paths.len();
+        let t = m.log_time;
+        let topic = || {
+            c.channels
+                .get(&m.channel_id)
+                .map_or_else(String::new, |ch| ch.topic.clone())
+        };
+        let done = match &mut self.rows {
+            Rows::Sorted(rows) => {
+                let row = rows.entry(t).or_insert_with(|| vec![None; n]);
+                for &(j, v) in &vals {
+                    row[j] = v;
+                }
+                None
+            }
+            Rows::Stream(row) => {
+                let done = match row {
+                    Some((rt, _)) if t < *rt => {
+                        return Err(TelemetryError::Unordered {
+                            path: c.path.clone(),
+                            topic: topic(),
+                            sequence: m.sequence,
+                            log_time: t,
+                            previous: *rt,
+                            previous_topic: self.last_topic.clone(),
+                        })
+                    }
+                    Some((rt, _)) if t > *rt => row.replace((t, vec![None; n])),
+                    Some(_) => None,
+                    None => {
+                        *row = Some((t, vec![None; n]));
+                        None
+                    }
+                };
+                if let Some((_, values)) = row.as_mut() {
+                    for &(j, v) in &vals {
+                        values[j] = v;
+                    }
+                }
+                done
+            }
+        };
+        self.scratch = vals;
+        if let Some(ch) = c.channels.get(&m.channel_id) {
+            if self.last_topic != ch.topic {
+                self.last_topic.clone_from(&ch.topic);
+            }
+        }
+        if let Some((ct, values)) = done {
+            self.emit(ct, &values)?;
+        }
+        Ok(())
+    }
 }

@@ -10,8 +10,9 @@
 //!   transforms, a scene, log events).
 //!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
 //!   the first error from it, and a failed file is removed.
-//! * [`read`] — CRC-validated, panic-free reading through the `mcap` sans-io reader;
-//!   [`export`] — message paths and CSV.
+//! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
+//!   or recovering what a truncated file holds; [`export`] — message paths and CSV, streamed;
+//!   [`recover`] — a valid, indexed file from a truncated or damaged one.
 //!
 //! ```no_run
 //! use flightbench::sim::runner::run_scenario;
@@ -38,6 +39,7 @@ pub mod export;
 mod proto;
 pub mod provenance;
 pub mod read;
+pub mod recover;
 pub mod topics;
 pub mod trace;
 pub mod writer;
