@@ -177,11 +177,10 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     let result = (|| {
         let mut out = BufWriter::new(file);
         let mut export = CsvExport::new(&paths, &mut out);
-        let (c, rows) = match scan(&mut export) {
+        let rows = match scan(&mut export) {
             Ok(c) => {
                 warn(&c);
-                let rows = export.finish(&c)?;
-                (c, rows)
+                export.finish(&c)?
             }
             // Not in log-time order: start again, rows sorted in memory.
             Err(TelemetryError::Unordered { .. }) => {
@@ -192,8 +191,7 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
                 let mut export = CsvExport::sorted(&paths, &mut out);
                 let c = scan(&mut export)?;
                 warn(&c);
-                let rows = export.finish(&c)?;
-                (c, rows)
+                export.finish(&c)?
             }
             Err(e) => return Err(e),
         };
@@ -201,9 +199,9 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
             .into_inner()
             .map_err(|e| TelemetryError::io(&name, e.into_error()))?;
         file.sync_all().map_err(|e| TelemetryError::io(&name, e))?;
-        Ok((c, rows))
+        Ok(rows)
     })();
-    let (c, rows) = match result {
+    let rows = match result {
         Ok(x) => x,
         Err(e) => {
             drop(partial);
