@@ -8,8 +8,11 @@
 //! * [`writer`] — [`McapSink`], a [`crate::sim::runner::Sink`] that writes zstd-chunked,
 //!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
 //!   transforms, a scene, log events).
-//! * [`read`] — CRC-validated, panic-free reading through the `mcap` sans-io reader;
-//!   [`export`] — message paths and CSV.
+//!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
+//!   the first error from it, and a failed file is removed.
+//! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
+//!   or recovering what a truncated file holds; [`export`] — message paths and CSV, streamed;
+//!   [`recover`] — a valid, indexed file from a truncated or damaged one.
 //!
 //! ```no_run
 //! use flightbench::sim::runner::run_scenario;
@@ -24,7 +27,7 @@
 //!     Ok(r) => RunEnd::of(r),
 //!     Err(e) => RunEnd::Failed(e.to_string()),
 //! };
-//! sink.finish_file(&end, path)?; // always, also after a divergence
+//! sink.finish_file(&end)?; // always, also after a divergence
 //! let file = flightbench::telemetry::read::read_file(path)?;
 //! assert!(file.statistics.message_count > 0);
 //! # Ok(()) }
@@ -36,6 +39,7 @@ pub mod export;
 mod proto;
 pub mod provenance;
 pub mod read;
+pub mod recover;
 pub mod topics;
 pub mod trace;
 pub mod writer;
