@@ -371,12 +371,9 @@ fn inspect_and_export_into_a_closed_pipe_end_quietly() {
         let o = child.wait_with_output().unwrap();
         let err = text(&o.stderr);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
-        // Quietly: done (exit 0), or ended by SIGPIPE as a Unix filter is (the default action
-        // the binary restores), with nothing on stderr.
-        use std::os::unix::process::ExitStatusExt as _;
-        let quiet = o.status.code() == Some(0)
-            || (o.status.signal() == Some(libc::SIGPIPE) && err.is_empty());
-        assert!(quiet, "{args:?}: {:?} {err}", o.status);
+        // Quietly: exit 0 with nothing on stderr.
+        assert!(err.is_empty(), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
     }
 }
 

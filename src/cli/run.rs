@@ -1,6 +1,5 @@
 //! `flightbench run` and `flightbench list`.
 
-use anyhow::Context as _;
 use flightbench::metrics::MetricReport;
 use flightbench::signals::Interrupt;
 use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
@@ -98,9 +97,7 @@ fn run_logged(
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
     };
-    let summary = sink
-        .finish_file(&end)
-        .with_context(|| format!("writing {}", path.display()))?;
+    let summary = sink.finish_file(&end)?; // the error names the file
     let result = result?;
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     eprintln!(
