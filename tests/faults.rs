@@ -893,3 +893,63 @@ fn a_merge_onto_a_full_disk_leaves_nothing_half_merged_and_can_be_run_again() {
     assert_eq!(code, Some(0), "the same merge again: {err}");
     assert_same_tables(&out, &r, "merged after a full disk");
 }
+
+/// The `/log` texts of a file, in order.
+fn log_texts(path: &Path) -> Vec<String> {
+    use flightbench::telemetry::{read::read_file, topics};
+    let file = read_file(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let log = file.channel_id(topics::LOG).expect("/log");
+    let desc = file.descriptor(log).unwrap();
+    file.messages_on(log)
+        .map(|m| {
+            file.decode(&desc, m)
+                .unwrap()
+                .get_field_by_name("message")
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn run_mcap_stopped_by_sigterm_or_sigint_leaves_a_complete_file_ending_with_a_log_record() {
+    let dir = fresh_dir("faults-run-mcap-signal");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (sig, name) in [(libc::SIGTERM, "SIGTERM"), (libc::SIGINT, "SIGINT")] {
+        let path = dir.join(format!("{name}.mcap"));
+        // Ten minutes of flight: it is still running when the signal comes.
+        let mut c = bin()
+            .args([
+                "run",
+                "herbst-case1",
+                "--set",
+                "duration_s=600",
+                "--mcap",
+                s(&path),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(800));
+        assert!(c.try_wait().unwrap().is_none(), "still flying");
+        signal(&c, sig);
+        let o = c.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_no_panic(name, &err);
+        assert_eq!(o.status.code(), Some(128 + sig), "{name}: {err}");
+        assert!(err.contains(&format!("stopped by {name}")), "{err}");
+        // A valid, indexed file (inspect validates every CRC and decodes every message)...
+        let (code, out, ierr) = flightbench(&["inspect", s(&path)]);
+        assert_eq!(code, Some(0), "{name}: inspect: {ierr}");
+        assert!(out.contains("CRCs validated"), "{out}");
+        // ... whose last log record says how the run ended.
+        let logs = log_texts(&path);
+        let last = logs.last().expect("a /log record");
+        println!("{name}: {} log records, the last: {last}", logs.len());
+        assert!(
+            last.contains("interrupted"),
+            "{name}: last /log record: {last}"
+        );
+    }
+}
