@@ -10,7 +10,7 @@
 //! DOM carries them back. A self-test feeds pages with each kind of problem through the probe.
 //!
 //! Needs Debian's `chromium` (installed by `.ci/run`); `FLIGHTBENCH_CHROMIUM` names another
-//! binary. Without a browser the test is skipped locally, but fails when `CI` is set.
+//! binary. Without a browser the test fails with the command that installs one.
 
 #[path = "common/campaign.rs"]
 mod common;
@@ -62,17 +62,16 @@ fn browser(chromium: &Path, profile: &Path) -> Command {
     c
 }
 
-/// The browser, or `None` (the test is skipped) on a machine without one; under CI a missing
-/// browser is a failure.
-fn chromium_or_skip() -> Option<PathBuf> {
-    let found = find_chromium();
-    if found.is_none() {
-        if std::env::var_os("CI").is_some() {
-            panic!("CI is set but no chromium was found: .ci/run installs Debian's `chromium`");
-        }
-        eprintln!("skipped: no chromium on PATH (set FLIGHTBENCH_CHROMIUM or install chromium)");
+/// The browser. A machine without one fails the test with the command that installs it: a
+/// test that passes without having looked at the page would be a lie.
+fn chromium() -> PathBuf {
+    match find_chromium() {
+        Some(p) => p,
+        None => panic!(
+            "no chromium found (PATH or FLIGHTBENCH_CHROMIUM): install what the tests need with \
+             `bash scripts/install-test-deps.sh` (Debian's `chromium`), then run the tests again"
+        ),
     }
-    found
 }
 
 /// `name="value"` of the first `<tag …>` in the dumped DOM.
@@ -215,9 +214,7 @@ fn load_probed(chromium: &Path, dir: &Path, name: &str, html: &str) -> Probed {
 
 #[test]
 fn console_probe_reports_errors_warnings_and_exceptions() {
-    let Some(chromium) = chromium_or_skip() else {
-        return;
-    };
+    let chromium = chromium();
     let dir = fresh_dir("report/probe-self-test");
     let page = |body: &str| {
         format!(
@@ -284,9 +281,7 @@ fn console_probe_reports_errors_warnings_and_exceptions() {
 
 #[test]
 fn report_renders_every_plot_without_console_errors() {
-    let Some(chromium) = chromium_or_skip() else {
-        return;
-    };
+    let chromium = chromium();
     let dir = fresh_dir("report/campaign");
     // Some runs fail (an extreme unsteady gain) so failed points and worst runs are drawn.
     let text = short_spec_toml(16, "").replace(

@@ -3,8 +3,8 @@
 //! Herbst run, verify chunk, data-section and summary CRCs, decode every message with the
 //! schema embedded in the file and compare decoded values with what the Rust run reported.
 //!
-//! `.ci/run` installs both readers (pinned). Where one is missing the test is skipped with a
-//! note on a developer's machine and fails in CI (`CI` set).
+//! `scripts/install-test-deps.sh` (called by `.ci/run`) installs both readers (pinned). Where
+//! one is missing the test fails with that command: it never passes without having read.
 
 use flightbench::sim::closed_loop::Frame;
 use flightbench::sim::runner::run_scenario;
@@ -83,13 +83,12 @@ fn missing(check: &mut Command) -> Option<String> {
     }
 }
 
-fn skip_or_fail(reader: &str, why: &str) {
-    let msg =
-        format!("{reader} reader unavailable ({why}); `.ci/run` installs it (pinned versions)");
-    if std::env::var_os("CI").is_some() {
-        panic!("{msg}");
-    }
-    eprintln!("SKIPPED: {msg}");
+/// A missing reader fails the test with the command that installs it (never a silent pass).
+fn reader_missing(reader: &str, why: &str) -> ! {
+    panic!(
+        "{reader} reader unavailable ({why}); install the pinned readers with `bash \
+         scripts/install-test-deps.sh`, then run the tests again"
+    );
 }
 
 fn run_reader(mut cmd: Command, reader: &str) {
@@ -118,7 +117,7 @@ fn python_mcap_reader_decodes_every_message() {
     if let Some(why) =
         missing(Command::new(&python).args(["-c", "import mcap, mcap_protobuf, google.protobuf"]))
     {
-        return skip_or_fail("Python", &why);
+        reader_missing("Python", &why);
     }
     let mut cmd = Command::new(&python);
     cmd.arg(readers_dir().join("read_mcap.py"));
@@ -129,7 +128,7 @@ fn python_mcap_reader_decodes_every_message() {
 fn typescript_mcap_reader_decodes_every_message() {
     let dir = readers_dir();
     if let Some(why) = missing(Command::new("node").arg("--version")) {
-        return skip_or_fail("TypeScript", &format!("node: {why}"));
+        reader_missing("TypeScript", &format!("node: {why}"));
     }
     for pkg in ["@mcap/core", "@mcap/support"] {
         if !dir
@@ -138,7 +137,7 @@ fn typescript_mcap_reader_decodes_every_message() {
             .join("package.json")
             .is_file()
         {
-            return skip_or_fail(
+            reader_missing(
                 "TypeScript",
                 &format!("{pkg} not installed (run `npm ci` in tests/readers)"),
             );

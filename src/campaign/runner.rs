@@ -34,22 +34,43 @@ pub struct RunOptions {
     pub interrupt: Option<Interrupt>,
 }
 
+/// Where a campaign stands: runs recorded (including those of earlier invocations), and how
+/// many of them did not pass, split into diverged runs and the rest (criteria missed, invalid
+/// draws, step budget).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Tally {
+    pub done: u64,
+    pub diverged: u64,
+    /// Not passed and not diverged.
+    pub failed: u64,
+}
+
+impl Tally {
+    fn count(&mut self, r: &RunRecord) {
+        self.done += 1;
+        if matches!(r.status, super::record::RunStatus::Diverged { .. }) {
+            self.diverged += 1;
+        } else if !r.passed {
+            self.failed += 1;
+        }
+    }
+}
+
 /// Receives progress (the CLI shows a bar on a terminal, plain lines otherwise).
 pub trait Progress {
-    /// `total` runs in this shard, `already` of them recorded before.
-    fn start(&mut self, total: u64, already: u64);
-    /// `done` recorded so far (including `already`), `failed` of them not passed.
-    fn update(&mut self, done: u64, failed: u64);
-    fn finish(&mut self, done: u64, failed: u64);
+    /// `total` runs in this shard, `already` recorded before.
+    fn start(&mut self, total: u64, already: Tally);
+    fn update(&mut self, now: Tally);
+    fn finish(&mut self, now: Tally);
 }
 
 /// No progress output.
 pub struct NoProgress;
 
 impl Progress for NoProgress {
-    fn start(&mut self, _: u64, _: u64) {}
-    fn update(&mut self, _: u64, _: u64) {}
-    fn finish(&mut self, _: u64, _: u64) {}
+    fn start(&mut self, _: u64, _: Tally) {}
+    fn update(&mut self, _: Tally) {}
+    fn finish(&mut self, _: Tally) {}
 }
 
 /// The result of [`run_campaign`].
@@ -192,7 +213,10 @@ pub fn run_campaign(
     let runs = campaign.spec.runs;
     let done: std::collections::BTreeSet<u64> = recorded.iter().map(|r| r.index).collect();
     let total = shard_len(runs, shard);
-    let already_failed = recorded.iter().filter(|r| !r.passed).count() as u64;
+    let mut tally = Tally::default();
+    for r in &recorded {
+        tally.count(r);
+    }
     drop(recorded);
 
     let (threads, _) = cap_threads(opts.threads);
@@ -201,13 +225,12 @@ pub fn run_campaign(
     let retain_all = campaign.spec.retention == Retention::All;
     let retained_dir = out.join(output::RETAINED_DIR);
     let mut journal = Journal::open(out)?;
-    progress.start(total, done.len() as u64);
+    progress.start(total, tally);
     let start = Instant::now();
     let cancel = AtomicBool::new(false);
     let interrupt = opts.interrupt.clone().unwrap_or_default();
     let next = AtomicU64::new(0);
     let mut executed = 0u64;
-    let mut failed = already_failed;
     let mut sim_wall_s = 0.0;
     let mut first_error: Option<CampaignError> = None;
     std::thread::scope(|scope| {
@@ -255,10 +278,8 @@ pub fn run_campaign(
                     }
                     executed += 1;
                     sim_wall_s += rec.wall_s;
-                    if !rec.passed {
-                        failed += 1;
-                    }
-                    progress.update(done.len() as u64 + executed, failed);
+                    tally.count(&rec);
+                    progress.update(tally);
                     if opts.stop_after.is_some_and(|k| executed >= k) {
                         cancel.store(true, Ordering::Relaxed);
                     }
@@ -279,7 +300,7 @@ pub fn run_campaign(
     let wall_s = start.elapsed().as_secs_f64();
     let records = read_journal(out, false)?;
     let complete = records.len() as u64 == total;
-    progress.finish(records.len() as u64, failed);
+    progress.finish(tally);
     let tables_start = Instant::now();
     let summary = write_tables(
         &campaign.spec,

@@ -5,7 +5,7 @@ use flightbench::campaign::directory::CampaignDir;
 use flightbench::campaign::output::{write_atomic, Manifest, Shard};
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
-use flightbench::campaign::runner::{run_campaign, Progress, RunOptions};
+use flightbench::campaign::runner::{run_campaign, Progress, RunOptions, Tally};
 use flightbench::campaign::{compare, merge, Campaign, CampaignError, McapRetainer};
 use flightbench::clobber;
 use flightbench::signals::Interrupt;
@@ -37,9 +37,11 @@ pub struct RunArgs {
     /// Campaign spec TOML file, or a built-in spec name (`nightly`, `nightly-f16`); default:
     /// the embedded nightly spec.
     pub spec: Option<PathBuf>,
-    /// Output directory.
-    #[arg(long, default_value = "campaign-out")]
-    pub out: PathBuf,
+    /// Output directory. Default: a fresh dated directory `campaign-out/YYYY-MM-DD_HHMMSS`
+    /// (so the command can be run again as it is), with `campaign-out/latest` pointing at it;
+    /// with --resume and no --out, `campaign-out/latest`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Number of runs (overrides the spec's `runs`; `100000`, `1e5`). With --resume and
     /// without --runs, the directory's run count is kept.
     #[arg(long, value_parser = parse_count)]
@@ -171,6 +173,82 @@ fn retainer() -> &'static dyn Retainer {
     &McapRetainer
 }
 
+/// The default output root.
+const DEFAULT_ROOT: &str = "campaign-out";
+
+/// `YYYY-MM-DD_HHMMSS` (UTC) of a Unix time.
+fn stamp(unix_s: u64) -> String {
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let days = (unix_s / 86_400) as i64;
+    let secs = unix_s % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}_{:02}{:02}{:02}",
+        secs / 3600,
+        (secs % 3600) / 60,
+        secs % 60
+    )
+}
+
+/// The output directory of `campaign run` without `--out`: a new dated directory under
+/// [`DEFAULT_ROOT`] (created, and `latest` pointed at it), or for a resume the one `latest`
+/// points at.
+fn default_out(resume: bool) -> Result<PathBuf, CampaignError> {
+    let root = Path::new(DEFAULT_ROOT);
+    let latest = root.join("latest");
+    let io = |p: &Path, e: std::io::Error| CampaignError::Io {
+        path: p.display().to_string(),
+        message: e.to_string(),
+    };
+    if resume {
+        return match std::fs::read_link(&latest) {
+            Ok(target) => Ok(root.join(target)),
+            Err(_) => Err(CampaignError::Usage {
+                message: format!(
+                    "--resume without --out continues {}, which does not exist: name the \
+                     directory with --out DIR",
+                    latest.display()
+                ),
+            }),
+        };
+    }
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let base = stamp(now);
+    std::fs::create_dir_all(root).map_err(|e| io(root, e))?;
+    let mut k = 1;
+    let name = loop {
+        let name = if k == 1 {
+            base.clone()
+        } else {
+            format!("{base}-{k}")
+        };
+        match std::fs::create_dir(root.join(&name)) {
+            Ok(()) => break name,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => k += 1,
+            Err(e) => return Err(io(&root.join(&name), e)),
+        }
+    };
+    #[cfg(unix)]
+    {
+        // Replace the link atomically: a new link beside it, renamed over it.
+        let tmp = root.join(format!(".latest.tmp-{}", std::process::id()));
+        let _ = std::fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(&name, &tmp).map_err(|e| io(&tmp, e))?;
+        std::fs::rename(&tmp, &latest).map_err(|e| io(&latest, e))?;
+    }
+    Ok(root.join(name))
+}
+
 fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     // SIGINT/SIGTERM: finish the runs in flight, journal them, mark the manifest interrupted;
     // a second signal forces the exit. Installed first, so
@@ -182,9 +260,13 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     let mut campaign = Campaign::load(a.spec.as_deref())?;
     // A resume continues the directory's campaign: without `--runs` it keeps the run count the
     // directory was started (or last extended) with, whatever the spec file says now.
+    let out = match &a.out {
+        Some(o) => o.clone(),
+        None => default_out(a.resume)?,
+    };
     let resumed_runs = a
         .resume
-        .then(|| Manifest::read(&a.out).ok())
+        .then(|| Manifest::read(&out).ok())
         .flatten()
         .map(|m| m.spec.runs);
     if let (Some(dir_runs), None) = (resumed_runs, a.runs) {
@@ -224,7 +306,7 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     } else {
         Box::new(Lines::default())
     };
-    let outcome = run_campaign(&campaign, &a.out, &opts, progress.as_mut(), retainer())?;
+    let outcome = run_campaign(&campaign, &out, &opts, progress.as_mut(), retainer())?;
     let s = &outcome.summary;
     let t = &outcome.timing;
     if let Some(sig) = outcome.interrupted {
@@ -239,7 +321,7 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
             Interrupt::name(sig),
             s.runs,
             campaign.spec.runs,
-            a.out.display()
+            out.display()
         );
         return Ok(128 + sig);
     }
@@ -255,8 +337,24 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         t.threads,
         t.runs_per_s
     );
-    println!("{}", s.demonstrated.statement);
-    println!("report: {}", a.out.join("report.html").display());
+    let d = &s.demonstrated;
+    println!("{}", d.statement);
+    println!(
+        "verdict: {} >= {:.1} % passing at {:.0} % confidence (lower bound {:.2} %)",
+        if d.pass_rate_lower_bound >= d.target_pass_rate {
+            "demonstrated"
+        } else {
+            "NOT demonstrated"
+        },
+        d.target_pass_rate * 100.0,
+        d.confidence * 100.0,
+        d.pass_rate_lower_bound * 100.0
+    );
+    let report = out.join("report.html");
+    println!(
+        "report: {}",
+        std::path::absolute(&report).unwrap_or(report).display()
+    );
     Ok(if outcome.complete { 0 } else { 1 })
 }
 
@@ -366,36 +464,107 @@ fn as_usage(e: CampaignError) -> CampaignError {
     }
 }
 
-/// A progress bar on a terminal: runs, runs/s, ETA, failures.
+/// `12s`, `4m05s`, `2h07m`.
+fn duration(secs: f64) -> String {
+    let t = secs.max(0.0).round() as u64;
+    match t {
+        0..60 => format!("{t}s"),
+        60..3600 => format!("{}m{:02}s", t / 60, t % 60),
+        _ => format!("{}h{:02}m", t / 3600, (t % 3600) / 60),
+    }
+}
+
+/// A run count: exact below 100 000, then `123.5k`, `12.3M`.
+fn count(n: u64) -> String {
+    match n {
+        0..100_000 => n.to_string(),
+        100_000..10_000_000 => format!("{:.1}k", n as f64 / 1e3),
+        _ => format!("{:.1}M", n as f64 / 1e6),
+    }
+}
+
+/// A rate to three significant figures (`0.812`, `12.3`, `412`).
+fn rate(r: f64) -> String {
+    if r >= 99.95 {
+        format!("{r:.0}")
+    } else if r >= 9.995 {
+        format!("{r:.1}")
+    } else {
+        format!("{r:.2}")
+    }
+}
+
+/// The progress text after the bar: runs, elapsed, rate, ETA, diverged and other failures. At
+/// most [`PROGRESS_TEXT_MAX`] characters for up to 10⁸ runs, so bar and text fit 80 columns.
+fn progress_text(now: Tally, total: u64, already: u64, elapsed_s: f64) -> String {
+    let new = now.done.saturating_sub(already);
+    let r = if elapsed_s > 0.0 {
+        new as f64 / elapsed_s
+    } else {
+        0.0
+    };
+    let eta = if r > 0.0 {
+        duration(total.saturating_sub(now.done) as f64 / r)
+    } else {
+        "?".into()
+    };
+    format!(
+        "{}/{} {} {} runs/s ETA {eta} {} diverged {} failed",
+        count(now.done),
+        count(total),
+        duration(elapsed_s),
+        rate(r),
+        count(now.diverged),
+        count(now.failed)
+    )
+}
+
+/// Longest [`progress_text`] (10⁸ runs, all failed), leaving ≥ 10 columns of bar on 80.
+#[cfg(test)]
+const PROGRESS_TEXT_MAX: usize = 70;
+
+/// A progress bar on a terminal: bar, runs, elapsed, runs/s, ETA, diverged, failed.
 #[derive(Default)]
 struct Bar {
     bar: Option<indicatif::ProgressBar>,
+    total: u64,
+    already: u64,
+    start: Option<Instant>,
+}
+
+impl Bar {
+    fn text(&self, now: Tally) -> String {
+        let el = self.start.map_or(0.0, |s| s.elapsed().as_secs_f64());
+        progress_text(now, self.total, self.already, el)
+    }
 }
 
 impl Progress for Bar {
-    fn start(&mut self, total: u64, already: u64) {
+    fn start(&mut self, total: u64, already: Tally) {
         let bar = indicatif::ProgressBar::new(total);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}  {msg}",
-        ) {
+        // The bar takes the columns the text leaves (the text itself never wraps 80 columns).
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{wide_bar} {msg}") {
             bar.set_style(style);
         }
-        bar.set_position(already);
-        bar.set_message("0 failed");
+        bar.set_position(already.done);
+        self.total = total;
+        self.already = already.done;
+        self.start = Some(Instant::now());
+        bar.set_message(self.text(already));
         self.bar = Some(bar);
     }
 
-    fn update(&mut self, done: u64, failed: u64) {
+    fn update(&mut self, now: Tally) {
         if let Some(b) = &self.bar {
-            b.set_position(done);
-            b.set_message(format!("{failed} failed"));
+            b.set_position(now.done);
+            b.set_message(self.text(now));
         }
     }
 
-    fn finish(&mut self, done: u64, failed: u64) {
+    fn finish(&mut self, now: Tally) {
         if let Some(b) = &self.bar {
-            b.set_position(done);
-            b.finish_with_message(format!("{failed} failed"));
+            b.set_position(now.done);
+            b.finish_with_message(self.text(now));
         }
     }
 }
@@ -411,46 +580,83 @@ struct Lines {
 }
 
 impl Lines {
-    fn line(&self, done: u64, failed: u64) {
+    fn line(&self, now: Tally) {
         let el = self.start.map_or(0.0, |s| s.elapsed().as_secs_f64());
-        let new = done.saturating_sub(self.already);
-        let rate = if el > 0.0 { new as f64 / el } else { 0.0 };
-        let left = self.total.saturating_sub(done);
-        let eta = if rate > 0.0 {
-            format!("{:.0} s", left as f64 / rate)
-        } else {
-            "?".into()
-        };
         eprintln!(
-            "campaign: {done}/{} runs, {rate:.1} runs/s, ETA {eta}, {failed} failed",
-            self.total
+            "campaign: {}",
+            progress_text(now, self.total, self.already, el)
         );
     }
 }
 
 impl Progress for Lines {
-    fn start(&mut self, total: u64, already: u64) {
+    fn start(&mut self, total: u64, already: Tally) {
         self.total = total;
-        self.already = already;
+        self.already = already.done;
         self.start = Some(Instant::now());
         self.last = self.start;
-        self.last_done = already;
-        eprintln!("campaign: {total} runs in this shard, {already} already recorded");
+        self.last_done = already.done;
+        eprintln!(
+            "campaign: {total} runs in this shard, {} already recorded",
+            already.done
+        );
     }
 
-    fn update(&mut self, done: u64, failed: u64) {
+    fn update(&mut self, now: Tally) {
         let step = (self.total / 10).max(1);
         let due = self
             .last
             .is_none_or(|t| t.elapsed() >= Duration::from_secs(10));
-        if done >= self.last_done + step || due {
-            self.line(done, failed);
+        if now.done >= self.last_done + step || due {
+            self.line(now);
             self.last = Some(Instant::now());
-            self.last_done = done;
+            self.last_done = now.done;
         }
     }
 
-    fn finish(&mut self, done: u64, failed: u64) {
-        self.line(done, failed);
+    fn finish(&mut self, now: Tally) {
+        self.line(now);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stamps_are_utc_civil_dates() {
+        assert_eq!(stamp(0), "1970-01-01_000000");
+        assert_eq!(stamp(951_782_400), "2000-02-29_000000");
+        assert_eq!(stamp(1_797_475_199), "2026-12-17_023959");
+    }
+
+    #[test]
+    fn the_progress_text_fits_beside_a_bar_on_80_columns_with_sensible_figures() {
+        let worst = Tally {
+            done: 99_999_999,
+            diverged: 99_999_999,
+            failed: 99_999_999,
+        };
+        let t = progress_text(worst, 100_000_000, 0, 359_999.0);
+        assert!(
+            t.chars().count() <= PROGRESS_TEXT_MAX,
+            "{} chars: {t}",
+            t.len()
+        );
+        let t = progress_text(
+            Tally {
+                done: 250,
+                diverged: 3,
+                failed: 12,
+            },
+            500,
+            0,
+            12.34,
+        );
+        assert_eq!(t, "250/500 12s 20.3 runs/s ETA 12s 3 diverged 12 failed");
+        assert_eq!(rate(0.8123), "0.81");
+        assert_eq!(rate(412.3), "412");
+        assert_eq!(duration(245.0), "4m05s");
+        assert_eq!(duration(7620.0), "2h07m");
     }
 }
