@@ -201,6 +201,27 @@ pub fn run_campaign(
                 dir: out.display().to_string(),
             });
         }
+        // A fresh campaign goes into a new or empty directory: never among someone's files.
+        let foreign: Vec<String> = std::fs::read_dir(out)
+            .map_err(|e| io_err(out, e))?
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n != super::lock::LOCK && !n.contains(".tmp-"))
+            .collect();
+        if !foreign.is_empty() {
+            let mut shown = foreign.clone();
+            shown.sort();
+            shown.truncate(3);
+            return Err(CampaignError::Usage {
+                message: format!(
+                    "{}: --out holds other files ({}{}) and no campaign; choose a new or empty \
+                     directory",
+                    out.display(),
+                    shown.join(", "),
+                    if foreign.len() > 3 { ", …" } else { "" }
+                ),
+            });
+        }
         (Vec::new(), None)
     };
     lock.claim()?;
