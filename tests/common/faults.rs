@@ -14,7 +14,8 @@ pub struct SmallFs {
 
 impl SmallFs {
     pub fn mount(name: &str, bytes: u64) -> SmallFs {
-        let dir = std::env::temp_dir().join(format!("flightbench-fullfs-{name}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("flightbench-fullfs-{name}-{}", std::process::id()));
         let _ = Command::new("umount").arg(&dir).output();
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
