@@ -1,6 +1,8 @@
 //! The `flightbench` binary: a thin layer over the library. This is the one place that maps
-//! outcomes to exit codes: 0 ok, 1 failure (or a campaign regression), 2 usage or bad input
-//! to a campaign (spec, arguments, mismatched directories).
+//! outcomes to exit codes: 0 ok, 1 failure (or a campaign or golden regression, or a failed
+//! write such as a full disk), 2 usage or bad input to a campaign (spec, arguments, mismatched
+//! directories) or a golden file that is missing, malformed or inconsistent
+//! ([`flightbench::golden::GoldenError::is_bad_input`]).
 
 mod cli;
 
@@ -21,8 +23,12 @@ fn main() {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
+            let golden_input = e
+                .downcast_ref::<flightbench::golden::GoldenError>()
+                .is_some_and(|g| g.is_bad_input());
             match e.downcast_ref::<flightbench::campaign::CampaignError>() {
                 Some(c) if c.is_usage() => 2,
+                _ if golden_input => 2,
                 _ => 1,
             }
         }

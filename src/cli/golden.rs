@@ -1,4 +1,12 @@
 //! `flightbench golden check|bless [SCENARIO…]`.
+//!
+//! Exit codes: 0 every check passed (or every golden was blessed); 1 a signal or metric moved, a
+//! configuration changed (re-bless), or a run or a write failed; 2 bad input — an unknown
+//! scenario, a golden directory that cannot be read or holds files of no built-in scenario, a
+//! golden file that is missing, malformed or inconsistent (see `flightbench::golden::file`),
+//! blessing under `CI`.
+//! `check` checks every scenario it can and reports every problem before it exits; bad input
+//! outranks a failure.
 
 use flightbench::golden::{self, report, CheckOptions};
 use flightbench::sim::scenario::Scenario;
@@ -6,7 +14,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, clap::Subcommand)]
 pub enum GoldenCommand {
-    /// Run scenarios and compare them with their golden files (exit 1 when any moved).
+    /// Run scenarios and compare them with their golden files (exit 1 when any moved, 2 when a
+    /// golden file is missing, malformed or inconsistent, or the directory holds unknown files).
     Check(GoldenArgs),
     /// Run scenarios and rewrite their golden files, printing what changed (refused when CI is set).
     Bless(GoldenArgs),
@@ -16,7 +25,7 @@ pub enum GoldenCommand {
 pub struct GoldenArgs {
     /// Built-in scenarios (default: all sixteen).
     pub scenarios: Vec<String>,
-    /// Golden directory.
+    /// Golden directory (default: the repository's golden/).
     #[arg(long, value_name = "DIR")]
     pub dir: Option<PathBuf>,
     /// Override a scenario value before running (check only; compares even though the
@@ -65,12 +74,40 @@ fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
     let options = CheckOptions {
         ignore_config_change: !args.overrides.is_empty(),
     };
+    let mut bad_input = 0;
+    match golden::audit_dir(&dir, &Scenario::builtin_names()) {
+        Ok(unknown) => {
+            for path in unknown {
+                bad_input += 1;
+                eprintln!("error: {}", golden::GoldenError::Unknown { path });
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return Ok(2);
+        }
+    }
     let mut rows = Vec::new();
     let mut failed = 0;
     for name in &names {
         let sc = Scenario::load(name, &args.overrides)?;
-        let rec = golden::record(&sc)?;
-        let (outcome, diff) = golden::check_and_report(&dir, &rec, options, &diff_root)?;
+        let (outcome, diff) = match golden::record(&sc)
+            .and_then(|rec| golden::check_and_report(&dir, &rec, options, &diff_root))
+        {
+            Ok(x) => x,
+            Err(e) => {
+                eprintln!("error: golden `{name}`: {e}");
+                let result = if e.is_bad_input() {
+                    bad_input += 1;
+                    "BAD INPUT"
+                } else {
+                    failed += 1;
+                    "ERROR"
+                };
+                rows.push((name.clone(), result, String::from("-"), String::from("-")));
+                continue;
+            }
+        };
         if !outcome.passed() {
             failed += 1;
             eprint!("{}", report::summary(&outcome, diff.as_deref()));
@@ -85,24 +122,22 @@ fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
             } else {
                 "FAILED"
             },
-            c.metric_failures.len(),
-            c.compared_metrics,
-            c.path_failures.len(),
-            c.compared_paths,
+            format!("{}/{}", c.metric_failures.len(), c.compared_metrics),
+            format!("{}/{}", c.path_failures.len(), c.compared_paths),
         ));
     }
     println!(
-        "{:<18} {:<9} {:>15} {:>17}",
+        "{:<21} {:<9} {:>15} {:>17}",
         "scenario", "result", "metrics moved", "signals moved"
     );
-    for (n, r, mf, mc, pf, pc) in &rows {
-        println!(
-            "{n:<18} {r:<9} {:>15} {:>17}",
-            format!("{mf}/{mc}"),
-            format!("{pf}/{pc}")
-        );
+    for (n, r, m, p) in &rows {
+        println!("{n:<21} {r:<9} {m:>15} {p:>17}");
     }
-    Ok(i32::from(failed > 0))
+    Ok(if bad_input > 0 {
+        2
+    } else {
+        i32::from(failed > 0)
+    })
 }
 
 fn bless(args: &GoldenArgs) -> anyhow::Result<i32> {
@@ -120,9 +155,15 @@ fn bless(args: &GoldenArgs) -> anyhow::Result<i32> {
     let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
     for name in &names {
         let sc = Scenario::load(name, &[])?;
-        let rec = golden::record(&sc)?;
-        let summary = golden::bless(&dir, &rec)?;
-        print!("{}", report::bless_summary(&summary));
+        let blessed = golden::record(&sc).and_then(|rec| golden::bless(&dir, &rec));
+        match blessed {
+            Ok(summary) => print!("{}", report::bless_summary(&summary)),
+            Err(e) => {
+                // The files of this scenario are as they were; those blessed before it stay.
+                eprintln!("error: golden `{name}`: {e}");
+                return Ok(if e.is_bad_input() { 2 } else { 1 });
+            }
+        }
     }
     Ok(0)
 }

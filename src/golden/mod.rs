@@ -12,6 +12,15 @@
 //! The golden module never steps the dynamics itself: a recording is a normal scenario run
 //! whose MCAP output is read back, so golden and actual signals carry the same message paths
 //! as every other file of the bench.
+//!
+//! Nothing a golden holds passes unchecked:
+//!
+//! * A golden is validated before it is compared ([`file`], [`workflow`]): a non-finite or
+//!   non-numeric metric, a metric missing against the metrics module or unknown to it, a header
+//!   that disagrees with its trace or with the run, a trace that is truncated, corrupt, of
+//!   another run, holds a NaN or has the wrong sample count, a golden directory with a golden
+//!   missing or a file of no built-in scenario ([`audit_dir`]) — each is a [`GoldenError`] that
+//!   names the file, the field and the value, and is bad input (exit 2), not a pass.
 
 pub mod compare;
 pub mod file;
@@ -21,8 +30,8 @@ pub mod workflow;
 
 pub use compare::Comparison;
 pub use workflow::{
-    bless, check, check_and_report, record, write_golden, BlessSummary, CheckOptions, Outcome,
-    Recording,
+    audit_dir, bless, check, check_and_report, record, write_golden, BlessSummary, CheckOptions,
+    Outcome, Recording,
 };
 
 use std::path::{Path, PathBuf};
@@ -31,20 +40,47 @@ use std::path::{Path, PathBuf};
 pub const BLESS_ENV: &str = "FLIGHTBENCH_BLESS";
 
 /// A golden-file problem; every variant names the file.
+///
+/// [`GoldenError::is_bad_input`] splits them the way the binary's exit codes do: a golden
+/// directory or file that is missing, unreadable, malformed or inconsistent (with itself, with
+/// the metrics module or with the run it is checked against) is bad input (exit 2); a failure
+/// to record a run or to write a golden file or a report is a failure (exit 1), like a
+/// regression.
 #[derive(Debug, thiserror::Error)]
 pub enum GoldenError {
+    /// Writing a golden file or a report failed (the path is the file that was being written).
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
+    /// A golden file or the golden directory could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A golden TOML file that does not parse or holds a bad value.
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
     #[error(transparent)]
     Scenario(#[from] crate::sim::scenario::ScenarioError),
+    /// Recording the actual run failed.
     #[error(transparent)]
     Telemetry(#[from] crate::telemetry::TelemetryError),
+    /// A golden trace that is not a readable MCAP file (truncated, corrupt, empty).
+    #[error("golden trace {0}")]
+    Trace(crate::telemetry::TelemetryError),
+    /// A golden file whose content contradicts itself, the metrics module or the run.
+    #[error("{file}: field `{field}` = {value}: {reason}")]
+    Invalid {
+        file: PathBuf,
+        field: String,
+        value: String,
+        reason: String,
+    },
     #[error("{path}: writing the golden trace failed: {source}")]
     Write {
         path: PathBuf,
@@ -53,6 +89,9 @@ pub enum GoldenError {
     },
     #[error("no golden for scenario `{scenario}`: {path} does not exist (create it with `flightbench golden bless {scenario}`)")]
     Missing { scenario: String, path: PathBuf },
+    /// A `.toml` or `.mcap` file in the golden directory that belongs to no known scenario.
+    #[error("{path}: not a golden file of any built-in scenario (a scenario renamed or removed? delete it, or bless the scenario it belongs to)")]
+    Unknown { path: PathBuf },
     #[error("blessing is refused when `CI` is set: golden files change only by a reviewed commit")]
     BlessRefused,
 }
@@ -62,6 +101,42 @@ impl GoldenError {
         Self::Io {
             path: path.to_path_buf(),
             source,
+        }
+    }
+
+    pub(crate) fn read(path: &Path, source: std::io::Error) -> Self {
+        Self::Read {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    pub(crate) fn invalid(
+        file: &Path,
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self::Invalid {
+            file: file.to_path_buf(),
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Is this a problem of the golden files or of the command's arguments (exit 2), rather than
+    /// a failure to run or to write (exit 1)?
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Read { .. }
+            | Self::Config(_)
+            | Self::Trace(_)
+            | Self::Invalid { .. }
+            | Self::Missing { .. }
+            | Self::Unknown { .. }
+            | Self::BlessRefused => true,
+            Self::Io { .. } | Self::Scenario(_) | Self::Telemetry(_) | Self::Write { .. } => false,
         }
     }
 }

@@ -1,4 +1,12 @@
 //! Record, check and bless: the three steps of the golden workflow.
+//!
+//! Checking validates before it compares (see [`super::file`] for the files themselves):
+//! [`load`] rejects a golden pair that is malformed or contradicts itself or the metrics module,
+//! [`check_against`] one whose header contradicts the run (scenario name, trace file name,
+//! and — when the configuration hash says it is the same configuration — steps, decimation
+//! rate and airframe), and [`audit_dir`] a golden directory with files of no known scenario.
+//! All of these are [`GoldenError`]s that are bad input (exit 2); a moved signal or metric is a
+//! failing [`Outcome`] (exit 1).
 
 use super::compare::{compare_metrics, compare_traces, Comparison};
 use super::file::{self, GoldenHeader, GoldenMetrics, TRACE_EVERY_STEPS};
@@ -83,11 +91,19 @@ impl Outcome {
     }
 }
 
-/// Load the golden files of `scenario` from `dir`.
-pub fn load(
-    dir: &Path,
-    scenario: &str,
-) -> Result<(GoldenMetrics, Trace, PathBuf, PathBuf), GoldenError> {
+/// A golden pair read from disk and validated on its own.
+struct Loaded {
+    golden: GoldenMetrics,
+    trace: Trace,
+    file: McapFile,
+    toml_path: PathBuf,
+    trace_path: PathBuf,
+}
+
+/// Read and validate the golden pair of `scenario`; with the run it will be checked against,
+/// the header is checked against the run before the trace is checked against the header (so a
+/// header edited by hand is named as such).
+fn load_pair(dir: &Path, scenario: &str, rec: Option<&Recording>) -> Result<Loaded, GoldenError> {
     let (toml_path, _) = file::paths(dir, scenario);
     if !toml_path.exists() {
         return Err(GoldenError::Missing {
@@ -95,18 +111,134 @@ pub fn load(
             path: toml_path,
         });
     }
-    let golden = GoldenMetrics::load(&toml_path)?;
-    let trace_path = dir.join(&golden.header.trace);
-    let mcap = crate::telemetry::read::read_file(&trace_path)?;
-    let trace = Trace::from_file(&mcap, compared_schema)?;
-    Ok((golden, trace, toml_path, trace_path.clone()))
+    let mut golden = GoldenMetrics::load(&toml_path)?;
+    if golden.header.scenario != scenario {
+        return Err(GoldenError::invalid(
+            &toml_path,
+            "golden.scenario",
+            format!("{:?}", golden.header.scenario),
+            format!("the file is the golden of scenario `{scenario}`"),
+        ));
+    }
+    let trace_name = format!("{scenario}.mcap");
+    if golden.header.trace != trace_name {
+        return Err(GoldenError::invalid(
+            &toml_path,
+            "golden.trace",
+            format!("{:?}", golden.header.trace),
+            format!("the trace of scenario `{scenario}` is `{trace_name}` beside this file"),
+        ));
+    }
+    golden.check_metrics(&toml_path)?;
+    if let Some(rec) = rec {
+        check_header(&golden, &toml_path, rec)?;
+    }
+    let trace_path = dir.join(&trace_name);
+    let mcap = match std::fs::read(&trace_path) {
+        Ok(bytes) => read_bytes(&trace_path, &bytes).map_err(GoldenError::Trace)?,
+        Err(e) => return Err(GoldenError::read(&trace_path, e)),
+    };
+    file::check_trace(&golden.header, &toml_path, &mcap)?;
+    let trace = Trace::from_file(&mcap, compared_schema).map_err(GoldenError::Trace)?;
+    Ok(Loaded {
+        golden,
+        trace,
+        file: mcap,
+        toml_path,
+        trace_path,
+    })
+}
+
+/// Load the golden files of `scenario` from `dir`, validated (see the module documentation):
+/// the metrics, the trace and the header against the file names, the metrics module and the
+/// trace.
+pub fn load(
+    dir: &Path,
+    scenario: &str,
+) -> Result<(GoldenMetrics, Trace, PathBuf, PathBuf), GoldenError> {
+    let l = load_pair(dir, scenario, None)?;
+    Ok((l.golden, l.trace, l.toml_path, l.trace_path))
+}
+
+/// The airframe's `name` in a file's `airframe.toml` attachment, if it records one.
+fn recorded_airframe(file: &McapFile) -> Option<String> {
+    let a = file
+        .attachments
+        .iter()
+        .find(|a| a.name == crate::telemetry::provenance::AIRFRAME_ATTACHMENT)?;
+    let doc: toml::Table = toml::from_str(std::str::from_utf8(&a.data).ok()?).ok()?;
+    doc.get("name")?.as_str().map(str::to_string)
+}
+
+/// The golden trace records the airframe of its run: with the same configuration it must be
+/// the run's.
+fn check_airframe(l: &Loaded, rec: &Recording) -> Result<(), GoldenError> {
+    if l.golden.header.config_sha256 != rec.config_sha256 {
+        return Ok(());
+    }
+    match (recorded_airframe(&l.file), recorded_airframe(&rec.file)) {
+        (Some(golden), Some(actual)) if golden != actual => Err(GoldenError::invalid(
+            &l.trace_path,
+            "attachment `airframe.toml`: name",
+            format!("{golden:?}"),
+            format!(
+                "the run of the same configuration flies airframe {actual:?}: the trace belongs \
+                 to another run (re-bless the scenario)"
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Compare `rec` with the golden files of its scenario in `dir`. A golden whose configuration
 /// hash no longer matches is reported as changed and not compared (unless asked to).
 pub fn check(dir: &Path, rec: &Recording, options: CheckOptions) -> Result<Outcome, GoldenError> {
-    let (golden, trace, golden_toml, golden_mcap) = load(dir, &rec.scenario)?;
-    check_against(&golden, &trace, golden_toml, golden_mcap, rec, options)
+    let l = load_pair(dir, &rec.scenario, Some(rec))?;
+    check_airframe(&l, rec)?;
+    check_against(&l.golden, &l.trace, l.toml_path, l.trace_path, rec, options)
+}
+
+/// The header of `golden` against the run: the scenario's name always; with the same
+/// configuration (by hash) also the decimation rate on the run's step and — when the status is
+/// the same, so the run did not end differently — the number of steps.
+fn check_header(golden: &GoldenMetrics, toml: &Path, rec: &Recording) -> Result<(), GoldenError> {
+    let h = &golden.header;
+    if h.scenario != rec.scenario {
+        return Err(GoldenError::invalid(
+            toml,
+            "golden.scenario",
+            format!("{:?}", h.scenario),
+            format!("checked against a run of scenario `{}`", rec.scenario),
+        ));
+    }
+    if h.config_sha256 != rec.config_sha256 {
+        return Ok(());
+    }
+    let rate = 1.0 / (h.trace_every_steps as f64 * rec.step_s);
+    if (h.trace_rate_hz - rate).abs() > 1e-9 * rate {
+        return Err(GoldenError::invalid(
+            toml,
+            "golden.trace_rate_hz",
+            h.trace_rate_hz,
+            format!(
+                "the decimation golden.trace_every_steps = {} of the run's {} s step is {rate} \
+                 Hz: the two fields disagree with each other or with the run",
+                h.trace_every_steps, rec.step_s
+            ),
+        ));
+    }
+    if h.status == rec.result.status && h.steps != rec.result.steps as u64 {
+        return Err(GoldenError::invalid(
+            toml,
+            "golden.steps",
+            h.steps,
+            format!(
+                "the run of the same configuration completed {} steps with the same status `{}`",
+                rec.result.steps, rec.result.status
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// [`check`] with golden data already in memory (e.g. a deliberately altered golden trace).
@@ -118,6 +250,7 @@ pub fn check_against(
     rec: &Recording,
     options: CheckOptions,
 ) -> Result<Outcome, GoldenError> {
+    check_header(golden, &golden_toml, rec)?;
     let config_changed = (golden.header.config_sha256 != rec.config_sha256).then(|| {
         (
             golden.header.config_sha256.clone(),
@@ -161,14 +294,45 @@ pub fn check_and_report(
     options: CheckOptions,
     diff_root: &Path,
 ) -> Result<(Outcome, Option<PathBuf>), GoldenError> {
-    let (golden, trace, golden_toml, golden_mcap) = load(dir, &rec.scenario)?;
-    let outcome = check_against(&golden, &trace, golden_toml, golden_mcap, rec, options)?;
+    let l = load_pair(dir, &rec.scenario, Some(rec))?;
+    check_airframe(&l, rec)?;
+    let outcome = check_against(&l.golden, &l.trace, l.toml_path, l.trace_path, rec, options)?;
     let diff = if outcome.passed() {
         None
     } else {
-        Some(super::report::write_diff(diff_root, &outcome, rec, &trace)?)
+        Some(super::report::write_diff(
+            diff_root, &outcome, rec, &l.trace,
+        )?)
     };
     Ok((outcome, diff))
+}
+
+/// The golden files in `dir` that belong to none of `scenarios`: every `.toml` or `.mcap`
+/// whose name is not `<scenario>.toml` or `<scenario>.mcap` (a golden left behind by a renamed
+/// or removed scenario, which no check would ever read). Other files are not goldens and are
+/// left alone. An unreadable directory is an error naming it.
+pub fn audit_dir(dir: &Path, scenarios: &[&str]) -> Result<Vec<PathBuf>, GoldenError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| GoldenError::read(dir, e))?;
+    let mut unknown = Vec::new();
+    for entry in entries {
+        let path = entry.map_err(|e| GoldenError::read(dir, e))?.path();
+        let golden_like = matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("toml" | "mcap")
+        );
+        if !golden_like || path.is_dir() {
+            continue;
+        }
+        let stem = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or_default();
+        if !scenarios.contains(&stem) {
+            unknown.push(path);
+        }
+    }
+    unknown.sort();
+    Ok(unknown)
 }
 
 /// `(metric, old, new)`: `None` = absent, `Some(None)` = never.
