@@ -8,14 +8,21 @@
 //!   Each case copies one checked-in golden into a scratch directory, changes one thing, and runs
 //!   `flightbench golden check --dir` on it.
 //! * A golden directory with a golden missing or a file of no built-in scenario says so.
+//! * Blessing and the diff report on a disk that fills up exit 1 with "No space left on device"
+//!   and the path, and leave the previous files byte for byte as they were and no temporary.
+//! * A report directory aimed at the golden files is refused.
+//!
+//! The full-disk tests mount a small tmpfs (they need root, as CI runs them; they fail, not
+//! skip, where they cannot mount).
 
 #[path = "common/faults.rs"]
 mod faults;
 
-use faults::{assert_no_panic, flightbench};
+use faults::{assert_no_panic, bin, flightbench, SmallFs};
 use flightbench::golden::{self, file::GoldenMetrics, CheckOptions, GoldenError};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::read::{read_file, McapFile};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn scratch(name: &str) -> PathBuf {
@@ -536,6 +543,233 @@ fn an_unknown_golden_file_in_the_directory_is_reported() {
             .unwrap()
             .is_empty()
     );
+}
+
+/// `flightbench golden bless NAME --dir DIR` outside CI.
+fn bless_into(dir: &Path, name: &str) -> (Option<i32>, String, String) {
+    let out = bin()
+        .args(["golden", "bless", name, "--dir", dir.to_str().unwrap()])
+        .env_remove("CI")
+        .env_remove(golden::BLESS_ENV)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn contents(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(base: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(base, &p, out);
+            } else {
+                let rel = p.strip_prefix(base).unwrap().display().to_string();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+#[test]
+fn bless_on_a_full_disk_fails_cleanly_and_keeps_the_previous_golden() {
+    let fs = SmallFs::mount("golden-bless", 4 << 20);
+    let dir = fs.dir.join("golden");
+    let (code, stdout, stderr) = bless_into(&dir, "aoa-cea1");
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
+    let before = contents(&dir);
+    assert_eq!(
+        before.keys().collect::<Vec<_>>(),
+        ["aoa-cea1.mcap", "aoa-cea1.toml"]
+    );
+    let trace_len = before["aoa-cea1.mcap"].len() as u64;
+    let page = 4096;
+    // (a) No room for the trace; (b) room for the trace (to the page) but not for the metrics
+    // file, so the failure comes after one complete temporary was written.
+    for (case, leave, failing) in [
+        ("no room", 64 << 10, "aoa-cea1.mcap"),
+        (
+            "room for the trace only",
+            trace_len.div_ceil(page) * page,
+            "aoa-cea1.toml",
+        ),
+    ] {
+        let _ = std::fs::remove_file(fs.dir.join("ballast"));
+        fs.fill_leaving(leave);
+        let (code, stdout, stderr) = bless_into(&dir, "aoa-cea1");
+        assert_no_panic(case, &stderr);
+        assert_eq!(code, Some(1), "{case}: {stdout}\n{stderr}");
+        let path = dir.join(failing).display().to_string();
+        assert!(
+            stderr.contains(&format!("{path}: No space left on device (os error 28)")),
+            "{case}: expected the error to name {path} (free before: {} bytes):\n{stderr}",
+            leave
+        );
+        assert_eq!(
+            contents(&dir),
+            before,
+            "{case}: the previous golden changed"
+        );
+        assert_eq!(
+            fs.files(&fs.dir),
+            ["ballast", "golden/aoa-cea1.mcap", "golden/aoa-cea1.toml"],
+            "{case}: a temporary was left behind"
+        );
+    }
+    // A first bless on a full disk leaves nothing at all (no half pair).
+    let fresh = fs.dir.join("fresh");
+    let (code, _, stderr) = bless_into(&fresh, "aoa-cea2");
+    assert_no_panic("fresh", &stderr);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(
+        stderr.contains("No space left on device (os error 28)"),
+        "{stderr}"
+    );
+    assert!(fs.files(&fresh).is_empty(), "{:?}", fs.files(&fresh));
+    // With room again the golden is blessed and passes.
+    std::fs::remove_file(fs.dir.join("ballast")).unwrap();
+    let (code, _, stderr) = bless_into(&dir, "aoa-cea1");
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, stdout, stderr) = check_in(&dir, &["aoa-cea1"]);
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
+}
+
+/// A what-if check of `aoa-cea1` against the golden in `dir`, reports under `diff`.
+fn what_if(dir: &Path, diff: &Path, k1: &str) -> (Option<i32>, String, String) {
+    let set = format!("controller.k1=[{k1},{k1}]");
+    flightbench(&[
+        "golden",
+        "check",
+        "aoa-cea1",
+        "--dir",
+        dir.to_str().unwrap(),
+        "--diff-dir",
+        diff.to_str().unwrap(),
+        "--set",
+        &set,
+    ])
+}
+
+#[test]
+fn the_diff_report_on_a_full_disk_fails_cleanly_and_keeps_the_previous_report() {
+    let dir = scratch("report-full").join("golden");
+    copy_golden("aoa-cea1", &dir);
+    // A report holds the full-rate actual run (about 7 MB) and the plots.
+    let fs = SmallFs::mount("golden-report", 32 << 20);
+    let diff = fs.dir.join("diff");
+    let (code, _, stderr) = what_if(&dir, &diff, "8.4");
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("report, plots"), "{stderr}");
+    let report = diff.join("aoa-cea1");
+    let before = contents(&report);
+    assert!(before.contains_key("report.md") && before.contains_key("actual.mcap"));
+    assert!(before
+        .keys()
+        .any(|k| k.starts_with("plots/") && k.ends_with(".svg")));
+    let mcap_len = before["actual.mcap"].len() as u64;
+    // (a) No room for the actual run; (b) room for it but not for all the plots, so the
+    // failure comes with a half-filled temporary directory.
+    for (case, leave) in [
+        ("no room", 16 << 10),
+        ("room for the run only", mcap_len + (256 << 10)),
+    ] {
+        let _ = std::fs::remove_file(fs.dir.join("ballast"));
+        fs.fill_leaving(leave);
+        let (code, stdout, stderr) = what_if(&dir, &diff, "8.6");
+        assert_no_panic(case, &stderr);
+        assert_eq!(code, Some(1), "{case}: {stdout}\n{stderr}");
+        assert!(
+            stderr.contains(&format!("{}/", report.display()))
+                && stderr.contains("No space left on device (os error 28)"),
+            "{case}: {stderr}"
+        );
+        // The regression itself is still reported.
+        assert!(
+            stderr.contains("golden `aoa-cea1` FAILED"),
+            "{case}: {stderr}"
+        );
+        assert_eq!(
+            contents(&report),
+            before,
+            "{case}: the previous report changed"
+        );
+        let mut expected: Vec<String> = before
+            .keys()
+            .map(|k| format!("diff/aoa-cea1/{k}"))
+            .collect();
+        expected.push(String::from("ballast"));
+        expected.sort();
+        assert_eq!(
+            fs.files(&fs.dir),
+            expected,
+            "{case}: a temporary was left behind"
+        );
+    }
+    // The goldens were inputs only.
+    assert_eq!(contents(&dir).len(), 2);
+    // With room again the new report replaces the old one.
+    std::fs::remove_file(fs.dir.join("ballast")).unwrap();
+    let (code, _, stderr) = what_if(&dir, &diff, "8.6");
+    assert_eq!(code, Some(1), "{stderr}");
+    assert_ne!(contents(&report)["report.md"], before["report.md"]);
+    assert_eq!(
+        fs.files(&fs.dir)
+            .iter()
+            .filter(|f| !f.starts_with("diff/aoa-cea1/"))
+            .count(),
+        0
+    );
+}
+
+#[test]
+fn a_report_directory_aimed_at_the_goldens_is_refused() {
+    // Goldens in <root>/aoa-cea1/: the report of aoa-cea1 under <root> would replace them.
+    let root = scratch("report-clobber");
+    let dir = root.join("aoa-cea1");
+    copy_golden("aoa-cea1", &dir);
+    let goldens = contents(&dir);
+    let (code, stdout, stderr) = what_if(&dir, &root, "8.4");
+    assert_no_panic("report over goldens", &stderr);
+    assert_eq!(code, Some(2), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("refusing to write over an input"),
+        "{stderr}"
+    );
+    assert_eq!(contents(&dir), goldens);
+    // An existing directory that is not a report is not replaced.
+    let elsewhere = scratch("report-not-a-report");
+    let golden_dir = elsewhere.join("golden");
+    copy_golden("aoa-cea1", &golden_dir);
+    let victim = elsewhere.join("diff").join("aoa-cea1");
+    std::fs::create_dir_all(&victim).unwrap();
+    std::fs::write(victim.join("notes.txt"), "keep me\n").unwrap();
+    let (code, _, stderr) = what_if(&golden_dir, &elsewhere.join("diff"), "8.4");
+    assert_no_panic("not a report", &stderr);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("is not a golden diff report") && stderr.contains("notes.txt"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(victim.join("notes.txt")).unwrap(),
+        "keep me\n"
+    );
+    // A report file that is a hard link to a golden file.
+    std::fs::remove_file(victim.join("notes.txt")).unwrap();
+    std::fs::hard_link(golden_dir.join("aoa-cea1.toml"), victim.join("report.md")).unwrap();
+    let (code, _, stderr) = what_if(&golden_dir, &elsewhere.join("diff"), "8.4");
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("refusing to write over an input"),
+        "{stderr}"
+    );
+    assert_eq!(contents(&golden_dir), goldens);
 }
 
 #[test]

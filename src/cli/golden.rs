@@ -1,10 +1,10 @@
 //! `flightbench golden check|bless [SCENARIO…]`.
 //!
 //! Exit codes: 0 every check passed (or every golden was blessed); 1 a signal or metric moved, a
-//! configuration changed (re-bless), or a run or a write failed; 2 bad input — an unknown
-//! scenario, a golden directory that cannot be read or holds files of no built-in scenario, a
-//! golden file that is missing, malformed or inconsistent (see `flightbench::golden::file`),
-//! blessing under `CI`.
+//! configuration changed (re-bless), or a run or a write failed (a full disk); 2 bad input — an
+//! unknown scenario, a golden directory that cannot be read or holds files of no built-in
+//! scenario, a golden file that is missing, malformed or inconsistent (see
+//! `flightbench::golden::file`), a report directory aimed at the goldens, blessing under `CI`.
 //! `check` checks every scenario it can and reports every problem before it exits; bad input
 //! outranks a failure.
 
@@ -91,10 +91,12 @@ fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
     let mut failed = 0;
     for name in &names {
         let sc = Scenario::load(name, &args.overrides)?;
-        let (outcome, diff) = match golden::record(&sc)
-            .and_then(|rec| golden::check_and_report(&dir, &rec, options, &diff_root))
+        let (outcome, diff, report_error) = match golden::record(&sc)
+            .and_then(|rec| golden::check_reporting(&dir, &rec, options, &diff_root))
         {
-            Ok(x) => x,
+            Ok((outcome, Ok(diff))) => (outcome, diff, None),
+            // The comparison stands; only its report could not be written.
+            Ok((outcome, Err(e))) => (outcome, None, Some(e)),
             Err(e) => {
                 eprintln!("error: golden `{name}`: {e}");
                 let result = if e.is_bad_input() {
@@ -111,6 +113,12 @@ fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
         if !outcome.passed() {
             failed += 1;
             eprint!("{}", report::summary(&outcome, diff.as_deref()));
+        }
+        if let Some(e) = report_error {
+            eprintln!("error: golden `{name}`: the report was not written: {e}");
+            if e.is_bad_input() {
+                bad_input += 1;
+            }
         }
         let c = &outcome.comparison;
         rows.push((

@@ -13,7 +13,7 @@
 //! whose MCAP output is read back, so golden and actual signals carry the same message paths
 //! as every other file of the bench.
 //!
-//! Nothing a golden holds passes unchecked:
+//! Nothing a golden holds passes unchecked, and nothing is lost writing one:
 //!
 //! * A golden is validated before it is compared ([`file`], [`workflow`]): a non-finite or
 //!   non-numeric metric, a metric missing against the metrics module or unknown to it, a header
@@ -21,6 +21,10 @@
 //!   another run, holds a NaN or has the wrong sample count, a golden directory with a golden
 //!   missing or a file of no built-in scenario ([`audit_dir`]) — each is a [`GoldenError`] that
 //!   names the file, the field and the value, and is bad input (exit 2), not a pass.
+//! * Bless and the diff report write atomically: complete temporaries beside the target,
+//!   renamed into place only when everything was written; on an I/O error (a full disk) the
+//!   temporaries are removed, the previous files stay byte for byte, and the error names the
+//!   file (exit 1). A report directory aimed at the goldens is refused.
 
 pub mod compare;
 pub mod file;
@@ -30,8 +34,8 @@ pub mod workflow;
 
 pub use compare::Comparison;
 pub use workflow::{
-    audit_dir, bless, check, check_and_report, record, write_golden, BlessSummary, CheckOptions,
-    Outcome, Recording,
+    audit_dir, bless, check, check_and_report, check_reporting, record, write_golden, BlessSummary,
+    CheckOptions, Outcome, Recording,
 };
 
 use std::path::{Path, PathBuf};
@@ -44,8 +48,8 @@ pub const BLESS_ENV: &str = "FLIGHTBENCH_BLESS";
 /// [`GoldenError::is_bad_input`] splits them the way the binary's exit codes do: a golden
 /// directory or file that is missing, unreadable, malformed or inconsistent (with itself, with
 /// the metrics module or with the run it is checked against) is bad input (exit 2); a failure
-/// to record a run or to write a golden file or a report is a failure (exit 1), like a
-/// regression.
+/// to record a run or to write a golden file or a report (a full disk) is a failure (exit 1),
+/// like a regression.
 #[derive(Debug, thiserror::Error)]
 pub enum GoldenError {
     /// Writing a golden file or a report failed (the path is the file that was being written).
@@ -92,6 +96,12 @@ pub enum GoldenError {
     /// A `.toml` or `.mcap` file in the golden directory that belongs to no known scenario.
     #[error("{path}: not a golden file of any built-in scenario (a scenario renamed or removed? delete it, or bless the scenario it belongs to)")]
     Unknown { path: PathBuf },
+    /// A report directory that would overwrite or delete a golden file, or replace a directory
+    /// that is not a report.
+    #[error(transparent)]
+    Clobber(#[from] crate::clobber::Clobber),
+    #[error("{dir}: exists and is not a golden diff report (it holds `{entry}`); refusing to replace it (choose another --diff-dir)")]
+    NotAReport { dir: PathBuf, entry: String },
     #[error("blessing is refused when `CI` is set: golden files change only by a reviewed commit")]
     BlessRefused,
 }
@@ -135,6 +145,8 @@ impl GoldenError {
             | Self::Invalid { .. }
             | Self::Missing { .. }
             | Self::Unknown { .. }
+            | Self::Clobber(_)
+            | Self::NotAReport { .. }
             | Self::BlessRefused => true,
             Self::Io { .. } | Self::Scenario(_) | Self::Telemetry(_) | Self::Write { .. } => false,
         }

@@ -4,7 +4,7 @@
 
 use super::compare::{MetricFailure, PathFailure, PathProblem};
 use super::tolerance::PathTolerance;
-use super::workflow::{BlessSummary, Outcome, Recording};
+use super::workflow::{temporary_beside, write_synced, BlessSummary, Outcome, Recording};
 use super::GoldenError;
 use crate::telemetry::trace::{Column, Trace};
 use std::fmt::Write as _;
@@ -550,8 +550,79 @@ fn xml(text: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// What a report directory holds (all that [`write_diff`] writes).
+const REPORT_ENTRIES: [&str; 3] = ["report.md", "actual.mcap", "plots"];
+
+/// `path` absolute, with symbolic links resolved as far as it exists.
+fn resolved(path: &Path) -> PathBuf {
+    if let Ok(p) = path.canonicalize() {
+        return p;
+    }
+    match (path.parent(), path.file_name()) {
+        (Some(parent), Some(name)) if !parent.as_os_str().is_empty() => resolved(parent).join(name),
+        _ => std::env::current_dir().map_or_else(|_| path.to_path_buf(), |d| d.join(path)),
+    }
+}
+
+/// Refuse a report directory that would write over or delete an input: the golden directory
+/// itself or one holding it (replacing it would delete the goldens), one whose files are the
+/// golden files or a campaign directory's ([`crate::clobber::check`]), or an existing directory
+/// that is not a report (replacing it would delete whatever it holds).
+fn guard(dir: &Path, outcome: &Outcome) -> Result<(), GoldenError> {
+    let golden_dir = outcome
+        .golden_toml
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let (d, g) = (resolved(dir), resolved(golden_dir));
+    if g.starts_with(&d) {
+        return Err(crate::clobber::Clobber::Input {
+            output: dir.to_path_buf(),
+            input: golden_dir.to_path_buf(),
+        }
+        .into());
+    }
+    let inputs = [outcome.golden_toml.as_path(), outcome.golden_mcap.as_path()];
+    for name in ["report.md", "actual.mcap"] {
+        crate::clobber::check(&dir.join(name), &inputs, true)?;
+    }
+    let Ok(meta) = std::fs::symlink_metadata(dir) else {
+        return Ok(());
+    };
+    let not_a_report = |entry: String| GoldenError::NotAReport {
+        dir: dir.to_path_buf(),
+        entry,
+    };
+    if !meta.is_dir() {
+        return Err(not_a_report(String::from("(it is not a directory)")));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| GoldenError::read(dir, e))?;
+    for e in entries {
+        let e = e.map_err(|e| GoldenError::read(dir, e))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !REPORT_ENTRIES.contains(&name.as_str()) {
+            return Err(not_a_report(name));
+        }
+    }
+    let plots = dir.join("plots");
+    if let Ok(entries) = std::fs::read_dir(&plots) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            if !name.ends_with(".svg") || e.path().is_dir() {
+                return Err(not_a_report(format!("plots/{name}")));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Write `<root>/<scenario>/`: `actual.mcap`, `report.md` and `plots/*.svg` of the most-violated
 /// signals. Returns the directory.
+///
+/// The report is written into a temporary directory beside it and renamed into place when
+/// complete, replacing the previous report of the scenario: a failed write (a full disk) leaves
+/// the previous report as it was and no temporary behind, and names the file it could not
+/// write. A directory aimed at the golden files is refused (see `guard`).
 pub fn write_diff(
     root: &Path,
     outcome: &Outcome,
@@ -559,28 +630,70 @@ pub fn write_diff(
     golden: &Trace,
 ) -> Result<PathBuf, GoldenError> {
     let dir = root.join(&outcome.scenario);
-    if dir.exists() {
-        std::fs::remove_dir_all(&dir).map_err(|e| GoldenError::io(&dir, e))?;
+    guard(&dir, outcome)?;
+    std::fs::create_dir_all(root).map_err(|e| GoldenError::io(root, e))?;
+    let tmp = temporary_beside(&dir, "partial");
+    if let Err(e) = fill_report(&tmp, &dir, outcome, rec, golden) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
     }
-    let plots_dir = dir.join("plots");
-    std::fs::create_dir_all(&plots_dir).map_err(|e| GoldenError::io(&plots_dir, e))?;
-    let mcap = dir.join("actual.mcap");
-    std::fs::write(&mcap, &rec.mcap).map_err(|e| GoldenError::io(&mcap, e))?;
+    replace_dir(&tmp, &dir)?;
+    Ok(dir)
+}
+
+/// Write the report's files into `tmp`; errors name the file's place in `dir`.
+fn fill_report(
+    tmp: &Path,
+    dir: &Path,
+    outcome: &Outcome,
+    rec: &Recording,
+    golden: &Trace,
+) -> Result<(), GoldenError> {
+    std::fs::create_dir_all(tmp.join("plots"))
+        .map_err(|e| GoldenError::io(&dir.join("plots"), e))?;
+    write_synced(
+        &tmp.join("actual.mcap"),
+        &rec.mcap,
+        &dir.join("actual.mcap"),
+    )?;
     let mut plots = Vec::new();
     for f in ranked(outcome).into_iter().take(MAX_PLOTS) {
         let (Some(g), Some(a)) = (golden.get(&f.path), rec.trace.get(&f.path)) else {
             continue;
         };
         let name = plot_name(&f.path);
-        let file = plots_dir.join(&name);
         let first = (f.problem == PathProblem::OutOfBand).then_some(f.first_exit_t_s);
-        std::fs::write(&file, svg(&f.path, g, a, &f.tolerance, first))
-            .map_err(|e| GoldenError::io(&file, e))?;
+        let text = svg(&f.path, g, a, &f.tolerance, first);
+        let rel = Path::new("plots").join(&name);
+        write_synced(&tmp.join(&rel), text.as_bytes(), &dir.join(&rel))?;
         plots.push((f.path.clone(), name));
     }
-    let report = dir.join("report.md");
-    std::fs::write(&report, markdown(outcome, &plots)).map_err(|e| GoldenError::io(&report, e))?;
-    Ok(dir)
+    let text = markdown(outcome, &plots);
+    write_synced(
+        &tmp.join("report.md"),
+        text.as_bytes(),
+        &dir.join("report.md"),
+    )
+}
+
+/// Put the complete directory `tmp` at `dir`, removing the previous one only once the new one
+/// is in place (and putting it back if that fails).
+fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), GoldenError> {
+    let fail = |e| {
+        let _ = std::fs::remove_dir_all(tmp);
+        GoldenError::io(dir, e)
+    };
+    if std::fs::symlink_metadata(dir).is_err() {
+        return std::fs::rename(tmp, dir).map_err(fail);
+    }
+    let old = temporary_beside(dir, "old");
+    std::fs::rename(dir, &old).map_err(fail)?;
+    if let Err(e) = std::fs::rename(tmp, dir) {
+        let _ = std::fs::rename(&old, dir);
+        return Err(fail(e));
+    }
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(())
 }
 
 /// What `bless` prints: the metric table old → new.

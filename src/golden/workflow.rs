@@ -7,6 +7,10 @@
 //! rate and airframe), and [`audit_dir`] a golden directory with files of no known scenario.
 //! All of these are [`GoldenError`]s that are bad input (exit 2); a moved signal or metric is a
 //! failing [`Outcome`] (exit 1).
+//!
+//! Blessing writes both files of a golden pair to temporaries beside them and renames them into
+//! place only when both are complete, so a failed write (a full disk) leaves the previous pair
+//! byte for byte as it was and no temporary behind.
 
 use super::compare::{compare_metrics, compare_traces, Comparison};
 use super::file::{self, GoldenHeader, GoldenMetrics, TRACE_EVERY_STEPS};
@@ -18,8 +22,9 @@ use crate::telemetry::read::{read_bytes, McapFile};
 use crate::telemetry::trace::Trace;
 use crate::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 use std::collections::BTreeMap;
-use std::io::Cursor;
+use std::io::{Cursor, Write as _};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A finished run with its MCAP record (in memory) read back as a trace.
 #[derive(Debug, Clone)]
@@ -294,15 +299,26 @@ pub fn check_and_report(
     options: CheckOptions,
     diff_root: &Path,
 ) -> Result<(Outcome, Option<PathBuf>), GoldenError> {
+    let (outcome, diff) = check_reporting(dir, rec, options, diff_root)?;
+    Ok((outcome, diff?))
+}
+
+/// [`check_and_report`] keeping the outcome when only the report could not be written (a full
+/// disk, a report directory aimed at the goldens): the outer error is the check's, the inner one
+/// the report's.
+pub fn check_reporting(
+    dir: &Path,
+    rec: &Recording,
+    options: CheckOptions,
+    diff_root: &Path,
+) -> Result<(Outcome, Result<Option<PathBuf>, GoldenError>), GoldenError> {
     let l = load_pair(dir, &rec.scenario, Some(rec))?;
     check_airframe(&l, rec)?;
     let outcome = check_against(&l.golden, &l.trace, l.toml_path, l.trace_path, rec, options)?;
     let diff = if outcome.passed() {
-        None
+        Ok(None)
     } else {
-        Some(super::report::write_diff(
-            diff_root, &outcome, rec, &l.trace,
-        )?)
+        super::report::write_diff(diff_root, &outcome, rec, &l.trace).map(Some)
     };
     Ok((outcome, diff))
 }
@@ -353,14 +369,84 @@ pub struct BlessSummary {
     pub trace_bytes: u64,
 }
 
-/// Write atomically: a temporary file beside `path`, then a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), GoldenError> {
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| GoldenError::io(parent, e))?;
+/// A temporary name beside `path` (hidden, unique within the process, removed on every path
+/// out of [`write_all_atomic`]).
+pub(crate) fn temporary_beside(path: &Path, what: &str) -> PathBuf {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.{what}-{}-{n}", std::process::id()))
+}
+
+/// Write `bytes` to `path` and flush them to the disk; errors name `target`.
+pub(crate) fn write_synced(path: &Path, bytes: &[u8], target: &Path) -> Result<(), GoldenError> {
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(path)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    };
+    write().map_err(|e| GoldenError::io(target, e))
+}
+
+/// Write several files as one: each to a temporary beside it, and only when all are complete
+/// rename them into place. On any error every temporary is removed and the files that were
+/// there stay as they were (a rename that fails after an earlier one succeeded puts the
+/// earlier file back from its hard-linked backup).
+fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<(), GoldenError> {
+    for (path, _) in files {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|e| GoldenError::io(parent, e))?;
+        }
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(|e| GoldenError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| GoldenError::io(path, e))
+    let mut temps: Vec<PathBuf> = Vec::new();
+    let cleanup = |temps: &[PathBuf]| {
+        for t in temps {
+            let _ = std::fs::remove_file(t);
+        }
+    };
+    for (path, bytes) in files {
+        let tmp = temporary_beside(path, "tmp");
+        temps.push(tmp.clone());
+        if let Err(e) = write_synced(&tmp, bytes, path) {
+            cleanup(&temps);
+            return Err(e);
+        }
+    }
+    // Backups (hard links: no data written) of the files about to be replaced.
+    let backups: Vec<Option<PathBuf>> = files
+        .iter()
+        .map(|(path, _)| {
+            let b = temporary_beside(path, "old");
+            std::fs::hard_link(path, &b).ok().map(|()| b)
+        })
+        .collect();
+    let drop_backups = || {
+        for b in backups.iter().flatten() {
+            let _ = std::fs::remove_file(b);
+        }
+    };
+    for (k, ((path, _), tmp)) in files.iter().zip(&temps).enumerate() {
+        if let Err(e) = std::fs::rename(tmp, path) {
+            // Undo the renames already made.
+            for ((done, _), backup) in files[..k].iter().zip(&backups) {
+                match backup {
+                    Some(b) => {
+                        let _ = std::fs::rename(b, done);
+                    }
+                    None => {
+                        let _ = std::fs::remove_file(done);
+                    }
+                }
+            }
+            cleanup(&temps[k..]);
+            drop_backups();
+            return Err(GoldenError::io(path, e));
+        }
+    }
+    drop_backups();
+    Ok(())
 }
 
 /// Rewrite the golden files of `rec`'s scenario in `dir` from the recording, keeping the old
@@ -405,8 +491,8 @@ pub fn write_golden(dir: &Path, rec: &Recording) -> Result<BlessSummary, GoldenE
             .map_or_else(ToleranceRules::default, |o| o.tolerances.clone()),
     };
     let trace = file::decimated_trace(&rec.file, every)?;
-    write_atomic(&mcap_path, &trace)?;
-    write_atomic(&toml_path, golden.to_toml().as_bytes())?;
+    let text = golden.to_toml();
+    write_all_atomic(&[(&mcap_path, &trace), (&toml_path, text.as_bytes())])?;
     let empty = BTreeMap::new();
     let old_metrics = old.as_ref().map_or(&empty, |o| &o.metrics);
     let mut changed = Vec::new();
