@@ -4,7 +4,8 @@
 //!
 //! * [`tolerance`] — bands (absolute, relative, time window) per path pattern; metric tolerances.
 //! * [`compare`] — the comparison on the golden time grid, linear in trace length.
-//! * [`file`] — the golden TOML (header, metrics, tolerance rules) and the decimated MCAP trace.
+//! * [`mod@file`] — the golden TOML (header, metrics, tolerance rules) and the decimated MCAP
+//!   trace, and their validation.
 //! * [`report`] — `report.md`, SVG overlays (golden, actual, band) and the one-paragraph summary.
 //! * [`workflow`] — record a run (through the one scenario runner, logging to an in-memory
 //!   MCAP), check it, bless it.
@@ -15,7 +16,7 @@
 //!
 //! Nothing a golden holds passes unchecked, and nothing is lost writing one:
 //!
-//! * A golden is validated before it is compared ([`file`], [`workflow`]): a non-finite or
+//! * A golden is validated before it is compared ([`mod@file`], [`workflow`]): a non-finite or
 //!   non-numeric metric, a metric missing against the metrics module or unknown to it, a header
 //!   that disagrees with its trace or with the run, a trace that is truncated, corrupt, of
 //!   another run, holds a NaN or has the wrong sample count, a golden directory with a golden
