@@ -534,6 +534,16 @@ fn outputs_never_destroy_inputs_or_campaign_files() {
         2,
         "--out must be a directory",
     );
+    // A fresh campaign never goes in among someone's files.
+    let home = dir.join("home");
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::write(home.join("thesis.tex"), "draft").unwrap();
+    refused(
+        &["campaign", "run", s(&spec), "--out", s(&home), "-q"],
+        2,
+        "holds other files (thesis.tex)",
+    );
+    assert_eq!(snapshot(&home).len(), 1, "nothing was added");
     assert!(snapshot(&out) == before, "nothing of the campaign changed");
 }
 

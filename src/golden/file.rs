@@ -400,7 +400,7 @@ fn edited(
 /// `steps + 1` samples (t = 0 included), and always the last.
 pub fn expected_trace_samples(steps: u64, every: u64) -> u64 {
     let every = every.max(1);
-    steps / every + 1 + u64::from(steps % every != 0)
+    steps / every + 1 + u64::from(!steps.is_multiple_of(every))
 }
 
 /// Check a golden trace (`file`, read from disk) against its header (from `toml`): the
