@@ -26,10 +26,12 @@ spec:
         - name: campaign
           image: registry.example.org/flightbench:latest
           command: ["/bin/sh", "-c"]
-          # --resume: a retried pod continues its shard instead of starting over.
+          # exec: flightbench replaces the shell as the container's process, so the SIGTERM of an
+          # eviction or deletion reaches it (it finishes the runs in flight and marks its manifest
+          # interrupted). --resume: a retried pod continues its shard instead of starting over.
           args:
             - >-
-              flightbench campaign run
+              exec flightbench campaign run
               --shard-count 8
               --threads 2
               --out /results/nightly/shard-${JOB_COMPLETION_INDEX}
