@@ -21,7 +21,8 @@
 # batch step's process and receives the signal itself) finishes the runs in flight, marks its
 # manifest `interrupted` and exits 143. Running the task again continues its shard (--resume):
 #
-#   scontrol requeue <jobid>_<task>       # in place, with the array's environment
+#   scontrol requeue <jobid>_<task>       # in place, with the array's environment (Slurm
+#                                         # starts a requeued job about two minutes later)
 #   sbatch --array=<task> deploy/slurm-campaign.sh [SPEC] --shard <I>/<N>
 #
 # The second form is a new one-task array, whose own task count is 1: name the shard, I being the
