@@ -25,5 +25,5 @@ python3 -m pip install --quiet --disable-pip-version-check -r tests/readers/requ
 
 if [ -f deploy/slurm/local-cluster.sh ]; then
     echo "== single-node Slurm cluster"
-    bash deploy/slurm/local-cluster.sh
+    $SUDO bash deploy/slurm/local-cluster.sh
 fi
