@@ -12,7 +12,7 @@ mod campaign_common;
 mod faults;
 
 use campaign_common::{fresh_dir, short_spec_toml, write_spec};
-use faults::{assert_no_panic, bin, flightbench, SmallFs};
+use faults::{assert_no_panic, bin, flightbench, snapshot, SmallFs};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
@@ -29,24 +29,6 @@ fn journal_lines(dir: &Path) -> usize {
 
 fn manifest(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap()
-}
-
-/// Every file of a directory with its bytes (to show that a refused command changed nothing).
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut v = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                v.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    v.sort();
-    v
 }
 
 fn signal(child: &Child, sig: i32) {
@@ -77,6 +59,22 @@ fn wait_for_runs(child: &mut Child, dir: &Path, n: usize) {
         assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// `campaign run SPEC --out DIR --resume -q [extra…]`, which must succeed.
+fn resume(spec: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "campaign",
+        "run",
+        s(spec),
+        "--out",
+        s(out),
+        "--resume",
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    let (code, _, err) = flightbench(&args);
+    assert_eq!(code, Some(0), "{}: {err}", args.join(" "));
 }
 
 /// An uninterrupted reference campaign of `spec` into `dir`.
@@ -234,16 +232,7 @@ fn sigint_and_sigterm_at_random_moments_then_resume_equal_the_uninterrupted_camp
             (Some(0), _) => assert_eq!(manifest(&out)["state"], "complete"),
             other => panic!("signal {sig}: unexpected exit {other:?}"),
         }
-        let (code, _, err) = flightbench(&[
-            "campaign",
-            "run",
-            s(&spec),
-            "--out",
-            s(&out),
-            "--resume",
-            "-q",
-        ]);
-        assert_eq!(code, Some(0), "{err}");
+        resume(&spec, &out, &[]);
         assert_same_tables(&out, &r, &format!("signal {sig} after {delay:?}"));
     }
     assert!(
@@ -290,16 +279,7 @@ fn a_second_signal_forces_the_exit_and_the_directory_stays_resumable() {
         0,
         "no run of 300 000 steps finished in 130 ms"
     );
-    let (code, _, err) = flightbench(&[
-        "campaign",
-        "run",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--resume",
-        "-q",
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    resume(&spec, &out, &[]);
     assert_eq!(journal_lines(&out), 4);
 }
 
@@ -332,16 +312,7 @@ fn a_full_disk_is_an_error_naming_the_path_and_the_directory_stays_resumable() {
             .status()
             .unwrap();
         assert!(remount.success());
-        let (code, _, err) = flightbench(&[
-            "campaign",
-            "run",
-            s(&spec),
-            "--out",
-            s(&out),
-            "--resume",
-            "-q",
-        ]);
-        assert_eq!(code, Some(0), "{err}");
+        resume(&spec, &out, &[]);
         assert_same_tables(&out, &r, &format!("full at {size} bytes, resumed"));
     }
 }
@@ -425,16 +396,7 @@ fn a_non_finite_metric_is_an_invalid_run_and_the_directory_stays_usable() {
     // Readable (rerun validates the directory), resumable (nothing to fly) and comparable.
     let (code, _, err) = flightbench(&["campaign", "rerun", s(&out), "--index", "0"]);
     assert_eq!(code, Some(0), "{err}");
-    let (code, _, err) = flightbench(&[
-        "campaign",
-        "run",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--resume",
-        "-q",
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    resume(&spec, &out, &[]);
     let (code, md, err) = flightbench(&["campaign", "compare", s(&out), "--baseline", s(&out)]);
     assert_eq!(code, Some(0), "{err}");
     assert!(
@@ -683,16 +645,7 @@ fn every_command_sees_a_corrupted_journal_the_same_way_and_changes_nothing() {
         needle,
     );
     refused(&["campaign", "rerun", s(&torn), "--index", "0"], 2, needle);
-    let (code, _, err) = flightbench(&[
-        "campaign",
-        "run",
-        s(&spec),
-        "--out",
-        s(&torn),
-        "--resume",
-        "-q",
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    resume(&spec, &torn, &[]);
     assert_same_tables(&torn, &good, "torn tail repaired by a resume");
 }
 
@@ -712,18 +665,7 @@ fn a_resume_without_runs_keeps_the_directory_run_count() {
     );
     assert_eq!(journal_lines(&out), 5);
     assert_eq!(manifest(&out)["spec"]["runs"], 5);
-    let (code, _, err) = flightbench(&[
-        "campaign",
-        "run",
-        s(&spec),
-        "--out",
-        s(&out),
-        "--resume",
-        "--runs",
-        "8",
-        "-q",
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    resume(&spec, &out, &["--runs", "8"]);
     assert_eq!(journal_lines(&out), 8);
 }
 

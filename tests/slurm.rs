@@ -12,8 +12,11 @@
 
 #[path = "common/campaign.rs"]
 mod campaign_common;
+#[path = "common/faults.rs"]
+mod faults;
 
 use campaign_common::{fresh_dir, short_spec_toml, write_spec};
+use faults::snapshot;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -125,24 +128,6 @@ fn assert_same_tables(a: &Path, b: &Path, what: &str) {
             b.display()
         );
     }
-}
-
-/// Every file of a directory with its bytes.
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut v = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                v.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    v.sort();
-    v
 }
 
 fn flightbench() -> Command {

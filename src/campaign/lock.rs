@@ -77,6 +77,24 @@ fn io(path: &Path, e: impl std::fmt::Display) -> CampaignError {
     }
 }
 
+/// The outcome of a lock attempt as this module's error: held by another process (naming it),
+/// or an I/O failure.
+fn refused(
+    attempt: Result<(), TryLockError>,
+    dir: &Path,
+    path: &Path,
+    file: &mut File,
+) -> Result<(), CampaignError> {
+    match attempt {
+        Ok(()) => Ok(()),
+        Err(TryLockError::WouldBlock) => Err(CampaignError::Locked {
+            dir: dir.display().to_string(),
+            holder: holder(file),
+        }),
+        Err(TryLockError::Error(e)) => Err(io(path, format!("cannot lock: {e}"))),
+    }
+}
+
 impl DirLock {
     /// Take the exclusive lock of `dir` (which must exist) for writing it. Refused at once,
     /// naming the last recorded holder, while another process holds it. Nothing is written
@@ -93,16 +111,8 @@ impl DirLock {
                 .truncate(false)
                 .open(&path)
                 .map_err(|e| io(&path, e))?;
-            match file.try_lock() {
-                Ok(()) => {}
-                Err(TryLockError::WouldBlock) => {
-                    return Err(CampaignError::Locked {
-                        dir: dir.display().to_string(),
-                        holder: holder(&mut file),
-                    })
-                }
-                Err(TryLockError::Error(e)) => return Err(io(&path, format!("cannot lock: {e}"))),
-            }
+            let locked = file.try_lock();
+            refused(locked, dir, &path, &mut file)?;
             // The previous holder may have removed the file between our open and our lock:
             // then we hold a lock on an unlinked file, and must lock the file at the path.
             if same_inode(&file, &path) {
@@ -141,16 +151,8 @@ impl DirLock {
             let Ok(mut file) = File::open(&path) else {
                 return Ok(None);
             };
-            match file.try_lock_shared() {
-                Ok(()) => {}
-                Err(TryLockError::WouldBlock) => {
-                    return Err(CampaignError::Locked {
-                        dir: dir.display().to_string(),
-                        holder: holder(&mut file),
-                    })
-                }
-                Err(TryLockError::Error(e)) => return Err(io(&path, format!("cannot lock: {e}"))),
-            }
+            let locked = file.try_lock_shared();
+            refused(locked, dir, &path, &mut file)?;
             if same_inode(&file, &path) {
                 return Ok(Some(Self {
                     file,

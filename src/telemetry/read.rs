@@ -996,20 +996,30 @@ fn decode_with(
     })
 }
 
+/// The id of the channel on `topic`.
+fn channel_id_in(channels: &BTreeMap<u16, ChannelInfo>, topic: &str) -> Option<u16> {
+    channels
+        .iter()
+        .find(|(_, c)| c.topic == topic)
+        .map(|(id, _)| *id)
+}
+
+/// The channels' topics, sorted.
+fn topics_in(channels: &BTreeMap<u16, ChannelInfo>) -> Vec<&str> {
+    let mut t: Vec<&str> = channels.values().map(|c| c.topic.as_str()).collect();
+    t.sort_unstable();
+    t
+}
+
 impl Contents {
     /// Channel id of `topic`.
     pub fn channel_id(&self, topic: &str) -> Option<u16> {
-        self.channels
-            .iter()
-            .find(|(_, c)| c.topic == topic)
-            .map(|(id, _)| *id)
+        channel_id_in(&self.channels, topic)
     }
 
     /// Topics met, sorted.
     pub fn topics(&self) -> Vec<&str> {
-        let mut t: Vec<&str> = self.channels.values().map(|c| c.topic.as_str()).collect();
-        t.sort_unstable();
-        t
+        topics_in(&self.channels)
     }
 
     /// The message descriptor of a channel, from the file's own schema record.
@@ -1151,17 +1161,12 @@ pub fn read_bytes(path: &Path, bytes: &[u8]) -> Result<McapFile, TelemetryError>
 impl McapFile {
     /// Channel id of `topic`.
     pub fn channel_id(&self, topic: &str) -> Option<u16> {
-        self.channels
-            .iter()
-            .find(|(_, c)| c.topic == topic)
-            .map(|(id, _)| *id)
+        channel_id_in(&self.channels, topic)
     }
 
     /// Topics in the file, sorted.
     pub fn topics(&self) -> Vec<&str> {
-        let mut t: Vec<&str> = self.channels.values().map(|c| c.topic.as_str()).collect();
-        t.sort_unstable();
-        t
+        topics_in(&self.channels)
     }
 
     /// The message descriptor of a channel, from the file's own schema record.

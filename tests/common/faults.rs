@@ -108,3 +108,22 @@ pub fn assert_no_panic(what: &str, stderr: &str) {
         "{what}: panicked:\n{stderr}"
     );
 }
+
+/// Every file of a directory with its bytes, sorted (to show that a refused command changed
+/// nothing, or that two directories are equal).
+pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut v = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                v.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    v.sort();
+    v
+}
