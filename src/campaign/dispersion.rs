@@ -60,7 +60,8 @@ pub enum Target {
     CgXOffsetM,
     /// `plant.bandwidth_scale.<actuator>`.
     BandwidthScale(usize),
-    /// `plant.rate_limit_scale.<actuator>`.
+    /// `plant.rate_limit_scale.<actuator>`. Above 1 the true actuator is faster than the
+    /// command filter (29) moves the command, so only the saturation statistics change.
     RateLimitScale(usize),
     /// `thrust.scale`: thrust level (numeric knots).
     ThrustScale,
