@@ -17,7 +17,7 @@ use super::metric::Metric;
 use super::output::{Manifest, JOURNAL};
 use super::record::{RunRecord, RunStatus};
 use super::spec::Campaign;
-use super::CampaignError;
+use super::{io_err, CampaignError};
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -31,13 +31,6 @@ pub struct JournalScan {
     pub torn_line: Option<usize>,
     /// Bytes of the journal up to the torn line (the length to cut it to).
     pub good_len: u64,
-}
-
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
-    CampaignError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }
 
 /// Read `dir/runs.jsonl` without changing it. A missing journal is an empty one.

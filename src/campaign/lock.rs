@@ -9,7 +9,7 @@
 //! The file's content names the holder (PID, host, command, start time) for the error message
 //! of a second writer, which is refused at once instead of waiting.
 
-use super::CampaignError;
+use super::{io_err, CampaignError};
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
@@ -58,9 +58,8 @@ fn me() -> String {
 
 #[cfg(unix)]
 fn same_inode(file: &File, path: &Path) -> bool {
-    use std::os::unix::fs::MetadataExt;
     match (file.metadata(), std::fs::metadata(path)) {
-        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        (Ok(a), Ok(b)) => crate::clobber::same_file(&a, &b),
         _ => false,
     }
 }
@@ -68,13 +67,6 @@ fn same_inode(file: &File, path: &Path) -> bool {
 #[cfg(not(unix))]
 fn same_inode(_: &File, path: &Path) -> bool {
     path.exists()
-}
-
-fn io(path: &Path, e: impl std::fmt::Display) -> CampaignError {
-    CampaignError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }
 
 /// The outcome of a lock attempt as this module's error: held by another process (naming it),
@@ -91,7 +83,7 @@ fn refused(
             dir: dir.display().to_string(),
             holder: holder(file),
         }),
-        Err(TryLockError::Error(e)) => Err(io(path, format!("cannot lock: {e}"))),
+        Err(TryLockError::Error(e)) => Err(io_err(path, format!("cannot lock: {e}"))),
     }
 }
 
@@ -110,7 +102,7 @@ impl DirLock {
                 .create(true)
                 .truncate(false)
                 .open(&path)
-                .map_err(|e| io(&path, e))?;
+                .map_err(|e| io_err(&path, e))?;
             let locked = file.try_lock();
             refused(locked, dir, &path, &mut file)?;
             // The previous holder may have removed the file between our open and our lock:
@@ -137,7 +129,7 @@ impl DirLock {
             writeln!(file, "{}", me())?;
             file.sync_data()
         })()
-        .map_err(|e| io(&path, e))?;
+        .map_err(|e| io_err(&path, e))?;
         self.remove_on_drop = true;
         Ok(())
     }

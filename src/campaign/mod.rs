@@ -92,6 +92,14 @@ pub enum CampaignError {
     Locked { dir: String, holder: String },
 }
 
+/// An I/O failure on `path`, as every campaign module reports it.
+pub(crate) fn io_err(path: &std::path::Path, e: impl std::fmt::Display) -> CampaignError {
+    CampaignError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
 impl CampaignError {
     /// Bad input (spec, arguments, mismatched directories): exit code 2.
     pub fn is_usage(&self) -> bool {

@@ -9,7 +9,7 @@
 
 use super::record::RunRecord;
 use super::spec::CampaignSpec;
-use super::CampaignError;
+use super::{io_err, CampaignError};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -21,13 +21,6 @@ pub const RUNS_CSV: &str = "runs.csv";
 pub const SUMMARY: &str = "summary.json";
 pub const REPORT: &str = "report.html";
 pub const RETAINED_DIR: &str = "mcap";
-
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
-    CampaignError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
 
 /// Create the output directory `out` (and its parents). A path that exists as something other
 /// than a directory is bad input, not an I/O failure.

@@ -17,7 +17,7 @@
 use super::output::{write_atomic, RETAINED_DIR};
 use super::record::{dispersed, run_one, RunRecord};
 use super::spec::Campaign;
-use super::CampaignError;
+use super::{io_err, CampaignError};
 use crate::sim::runner::{RunResult, Sink};
 use crate::sim::scenario::Scenario;
 use crate::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
@@ -56,13 +56,6 @@ pub trait Retainer: Sync {
 /// The file stem of a retained run.
 pub fn run_stem(index: u64) -> String {
     format!("run-{index:06}")
-}
-
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
-    CampaignError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }
 
 /// Writes the dispersed scenario TOML and the full result JSON of a retained run.

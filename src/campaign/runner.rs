@@ -11,7 +11,7 @@ use super::record::{csv_header, csv_row, run_one, RunRecord};
 use super::retain::Retainer;
 use super::spec::{Campaign, Retention};
 use super::summary::{select_retained, Summary};
-use super::CampaignError;
+use super::{io_err, CampaignError};
 use crate::signals::Interrupt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -84,13 +84,6 @@ pub struct Outcome {
     pub retained: Vec<PathBuf>,
     /// The signal that stopped the campaign, if one did.
     pub interrupted: Option<i32>,
-}
-
-fn io_err(path: &Path, e: impl std::fmt::Display) -> CampaignError {
-    CampaignError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
 }
 
 /// A fresh manifest for a campaign directory.
