@@ -246,11 +246,19 @@ fn a_second_signal_forces_the_exit_and_the_directory_stays_resumable() {
     let dir = fresh_dir("faults-second-signal");
     // Long runs (30 s of flight at 0.1 ms steps, a second or more each), so that the first
     // signal would wait for them.
-    let spec_text = short_spec_toml(4, "").replacen(
-        "\"duration_s=8.0\"",
-        "\"duration_s=30.0\", \"step_s=0.0001\"",
-        1,
-    );
+    // Nothing retained: four such runs would be several GB of MCAP.
+    let spec_text = short_spec_toml(4, "")
+        .replacen(
+            "\"duration_s=8.0\"",
+            "\"duration_s=30.0\", \"step_s=0.0001\"",
+            1,
+        )
+        .replacen(
+            "policy = \"worst-k\"\nk = 3\nmetric = \"rmse_deg\"",
+            "policy = \"none\"",
+            1,
+        );
+    assert!(spec_text.contains("policy = \"none\""));
     let spec = write_spec(&dir, "spec.toml", &spec_text);
     let out = dir.join("out");
     let mut c = spawn_campaign(&[s(&spec), "--out", s(&out), "--threads", "2", "-q"]);

@@ -16,10 +16,17 @@ use std::process::Stdio;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+/// This binary's scratch directory, emptied once per process (a fixed name under the target
+/// directory, so repeated runs do not pile up files).
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flightbench-faults-mcap-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("faults-mcap");
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+    .clone()
 }
 
 fn s(p: &Path) -> &str {

@@ -10,18 +10,23 @@ mod faults;
 use faults::{bin, flightbench};
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
+use std::sync::OnceLock;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// This binary's scratch directory, emptied once per process (a fixed name under the target
+/// directory, so repeated runs do not pile up files).
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "flightbench-faults-mcap-rss-{}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("faults-mcap-rss");
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    })
+    .clone()
 }
 
 /// Peak resident memory [KiB] and exit code of the binary run with `args` (its own rusage,
