@@ -21,6 +21,7 @@ pub mod golden;
 pub mod metrics;
 pub mod model;
 pub mod paper;
+pub mod plot;
 pub mod signals;
 pub mod sim;
 pub mod telemetry;
