@@ -2,10 +2,19 @@
 
 use flightbench::metrics::MetricReport;
 use flightbench::signals::Interrupt;
-use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
-use flightbench::sim::scenario::Scenario;
-use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
+use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult, Sink};
+use flightbench::sim::scenario::{Scenario, ScenarioError};
+use flightbench::telemetry::live::{self, LiveServer};
+use flightbench::telemetry::writer::LiveOnly;
+use flightbench::telemetry::{
+    McapOptions, McapSink, Provenance, RunEnd, TelemetryError, WriteSummary,
+};
+use std::fs::File;
+use std::io::BufWriter;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
 
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
@@ -31,6 +40,23 @@ pub struct RunArgs {
     #[arg(long, value_name = "K", requires = "mcap", default_value_t = 1,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub mcap_every: u64,
+    /// Stream every channel to the Foxglove app while the run flies (Foxglove WebSocket
+    /// protocol, the same channels and schemas as the MCAP file; with `--mcap` both get the
+    /// same messages). The run starts when a viewer subscribes (see `--no-wait`) and the server
+    /// stays up after it until the last viewer disconnects or Ctrl-C.
+    #[arg(long)]
+    pub live: bool,
+    /// Address of the live view's server: loopback only unless another address is given.
+    #[arg(long, value_name = "HOST:PORT", requires = "live", default_value = live::DEFAULT_ADDR)]
+    pub live_addr: SocketAddr,
+    /// Pace of the live view as a factor of real time: 1 real time, 0.5 half speed, 0 as fast
+    /// as possible.
+    #[arg(long, value_name = "X", requires = "live", default_value_t = 1.0,
+          value_parser = |s: &str| s.parse::<f64>().map_err(|e| e.to_string()).and_then(live::Pacer::check))]
+    pub pace: f64,
+    /// Start the run at once instead of waiting for a viewer's first subscription.
+    #[arg(long, requires = "live")]
+    pub no_wait: bool,
 }
 
 pub fn list() -> anyhow::Result<i32> {
@@ -51,9 +77,25 @@ pub fn show_scenario(name: &str, overrides: &[String]) -> anyhow::Result<i32> {
 
 pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     let sc = Scenario::load(&args.scenario, &args.overrides)?;
-    let (result, signal_code) = match &args.mcap {
-        Some(path) => run_logged(&sc, &args.scenario, path, args.force, args.mcap_every)?,
-        None => (run_scenario(&sc, &mut [])?, None),
+    let (result, signal_code) = if args.live {
+        run_live(&sc, args)?
+    } else {
+        match &args.mcap {
+            Some(path) => {
+                let sink = mcap_sink(&sc, &args.scenario, path, args.force, args.mcap_every)?;
+                let interrupt = interrupt();
+                let (result, summary) = fly(&sc, sink, &interrupt)?;
+                if let Some(s) = &summary {
+                    report_file(path, s);
+                }
+                (Some(stopped(result, &interrupt)?), interrupt.exit_code())
+            }
+            None => (Some(run_scenario(&sc, &mut [])?), None),
+        }
+    };
+    // Stopped before it started (a live view waiting for its viewer).
+    let Some(result) = result else {
+        return Ok(signal_code.unwrap_or(1));
     };
     if args.json {
         let mut v = json_view(&result);
@@ -65,17 +107,15 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     Ok(signal_code.unwrap_or(if result.is_ok() { 0 } else { 1 }))
 }
 
-/// Run with every channel logged to `path`. Ctrl-C ends the run early as an interrupted run;
-/// the file is finished in every case and names how the run ended. The second value is the exit
-/// code of a run stopped by a signal (128 + its number).
-fn run_logged(
+/// The file of `run --mcap`: never over the scenario file itself, a campaign's file or
+/// (without --force) any file.
+fn mcap_sink(
     sc: &Scenario,
     scenario_arg: &str,
     path: &Path,
     force: bool,
     every: u64,
-) -> anyhow::Result<(RunResult, Option<i32>)> {
-    // Never over the scenario file itself, a campaign's file or (without --force) any file.
+) -> anyhow::Result<McapSink<BufWriter<File>>> {
     let inputs: Vec<&Path> = Some(Path::new(scenario_arg))
         .filter(|p| p.is_file())
         .into_iter()
@@ -88,17 +128,50 @@ fn run_logged(
         log_every_steps: every,
         ..McapOptions::default()
     };
-    let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
-    // SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);
-    // without handlers (they could not be installed) a signal simply ends the process.
-    let interrupt = Interrupt::install().unwrap_or_else(|_| Interrupt::manual());
+    Ok(McapSink::create(path, force, sc, &provenance, options)?)
+}
+
+/// SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);
+/// without handlers (they could not be installed) a signal simply ends the process.
+fn interrupt() -> Interrupt {
+    Interrupt::install().unwrap_or_else(|_| Interrupt::manual())
+}
+
+/// A sink of `run` that is finished once the run has ended: the file (its summary) or the
+/// live view alone (no file, no summary).
+trait Finish: Sink {
+    fn finish_run(self, end: &RunEnd) -> Result<Option<WriteSummary>, TelemetryError>;
+}
+
+impl Finish for McapSink<BufWriter<File>> {
+    fn finish_run(self, end: &RunEnd) -> Result<Option<WriteSummary>, TelemetryError> {
+        self.finish_file(end).map(Some)
+    }
+}
+
+impl Finish for LiveOnly {
+    fn finish_run(self, end: &RunEnd) -> Result<Option<WriteSummary>, TelemetryError> {
+        self.finish(end).map(|_| None)
+    }
+}
+
+/// Fly `sc` into `sink` until it ends or `interrupt` asks to stop, and finish the sink in
+/// every case (its last record names how the run ended).
+fn fly<S: Finish>(
+    sc: &Scenario,
+    mut sink: S,
+    interrupt: &Interrupt,
+) -> anyhow::Result<(Result<RunResult, ScenarioError>, Option<WriteSummary>)> {
     let result = run_scenario_until(sc, &mut [&mut sink], Some(interrupt.flag()));
     let end = match &result {
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
     };
-    let summary = sink.finish_file(&end)?; // the error names the file
-    let result = result?;
+    let summary = sink.finish_run(&end)?; // the error names the file
+    Ok((result, summary))
+}
+
+fn report_file(path: &Path, summary: &WriteSummary) {
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
     eprintln!(
         "wrote {}: {} samples, {} messages on {} topics, {} chunks, {:.2} MB",
@@ -109,6 +182,14 @@ fn run_logged(
         summary.chunk_count,
         size as f64 / 1e6
     );
+}
+
+/// The run's result, saying so when a signal stopped it.
+fn stopped(
+    result: Result<RunResult, ScenarioError>,
+    interrupt: &Interrupt,
+) -> anyhow::Result<RunResult> {
+    let result = result?;
     if let Some(sig) = interrupt.signal() {
         eprintln!(
             "stopped by {} after {} steps; the file is complete up to there",
@@ -116,7 +197,76 @@ fn run_logged(
             result.steps
         );
     }
-    Ok((result, interrupt.exit_code()))
+    Ok(result)
+}
+
+/// `run --live`: serve the channels, wait for a viewer (unless `--no-wait`), fly paced, and
+/// keep serving until the last viewer leaves or Ctrl-C. The second value is the exit code of
+/// a run stopped by a signal (a signal after the run only ends the serving).
+fn run_live(sc: &Scenario, args: &RunArgs) -> anyhow::Result<(Option<RunResult>, Option<i32>)> {
+    let server = Arc::new(LiveServer::start(args.live_addr)?);
+    if !args.live_addr.ip().is_loopback() {
+        eprintln!(
+            "warning: the live view listens on {}, reachable from other machines",
+            server.addr()
+        );
+    }
+    eprintln!("live view: {}", server.url());
+    eprintln!("open in Foxglove: {}", server.app_url());
+    let interrupt = interrupt();
+    if !args.no_wait {
+        eprintln!("waiting for a viewer to subscribe (Ctrl-C to stop, --no-wait to start at once)");
+        while server.subscriptions() == 0 && !interrupt.requested() {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // A viewer subscribes to its panels' topics together: let the rest arrive.
+        std::thread::sleep(Duration::from_millis(250));
+        if interrupt.requested() {
+            eprintln!("stopped before the run started");
+            stop(server);
+            return Ok((None, interrupt.exit_code()));
+        }
+    }
+    eprintln!("flying {} at {}", sc.spec.name, pace_text(args.pace));
+    let (result, summary) = match &args.mcap {
+        Some(path) => {
+            let sink = mcap_sink(sc, &args.scenario, path, args.force, args.mcap_every)?
+                .with_live(server.clone(), args.pace)?;
+            fly(sc, sink, &interrupt)?
+        }
+        None => {
+            let sink = LiveOnly::live_only(sc, server.clone(), args.pace, McapOptions::default())?;
+            fly(sc, sink, &interrupt)?
+        }
+    };
+    if let (Some(path), Some(s)) = (&args.mcap, &summary) {
+        report_file(path, s);
+    }
+    let code = interrupt.exit_code();
+    let result = stopped(result, &interrupt)?;
+    if code.is_none() {
+        eprintln!("run finished; serving until the last viewer disconnects (Ctrl-C to stop)");
+        while server.clients() > 0 && !interrupt.requested() {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    stop(server);
+    Ok((Some(result), code))
+}
+
+fn pace_text(pace: f64) -> String {
+    if pace == 0.0 {
+        "full speed".to_string()
+    } else {
+        format!("{pace} x real time")
+    }
+}
+
+fn stop(server: Arc<LiveServer>) {
+    // The sinks holding the other references are finished by now.
+    if let Ok(server) = Arc::try_unwrap(server) {
+        server.stop();
+    }
 }
 
 /// The JSON contract of `run --json`: `scenario`, `status`, `metrics`, `wall_s` (+ details).

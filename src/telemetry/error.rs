@@ -51,6 +51,8 @@ pub enum TelemetryError {
         previous: u64,
         previous_topic: String,
     },
+    #[error("live view on {what}: {reason}")]
+    Live { what: String, reason: String },
     #[error("MCAP write failed on topic `{topic}`: {source}")]
     Write {
         topic: String,

@@ -10,6 +10,8 @@
 //!   transforms, a scene, log events).
 //!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
 //!   the first error from it, and a failed file is removed.
+//! * [`live`] — the same channels streamed to the Foxglove app while a run flies (Foxglove
+//!   WebSocket protocol), paced at real time.
 //! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
 //!   or recovering what a truncated file holds; [`export`] — message paths and CSV, streamed;
 //!   [`recover`] — a valid, indexed file from a truncated or damaged one.
@@ -36,6 +38,7 @@
 pub mod convert;
 pub mod error;
 pub mod export;
+pub mod live;
 mod proto;
 pub mod provenance;
 pub mod read;

@@ -19,6 +19,7 @@
 
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
+use super::live::{LiveServer, Pacer};
 use super::provenance::{
     Provenance, AIRFRAME_ATTACHMENT, LOG_EVERY_STEPS_KEY, METADATA_NAME, SCENARIO_ATTACHMENT,
 };
@@ -332,7 +333,11 @@ struct Events {
 
 /// An MCAP file being written from frames.
 pub struct McapSink<W: Write + Seek> {
+    /// The file; `None` for a live view without a file ([`McapSink::live_only`]).
     writer: Option<mcap::Writer<Guarded<W>>>,
+    /// The live view: every message written to the file goes to it too.
+    live: Option<(Arc<LiveServer>, Pacer)>,
+    finished: bool,
     /// The first I/O error of the output (the sink stops at the next frame after one).
     fault: IoFault,
     /// The file's name in errors.
@@ -402,6 +407,43 @@ impl McapSink<BufWriter<File>> {
     }
 }
 
+/// The recorder without a file: every message goes to the live view only.
+pub type LiveOnly = McapSink<std::io::Cursor<Vec<u8>>>;
+
+impl LiveOnly {
+    /// Stream a run of `scenario` to `server` only, paced at `pace` × real time (every step's
+    /// channels unless `options.log_every_steps` says otherwise; the compression options are
+    /// those of a file and do not apply).
+    pub fn live_only(
+        scenario: &Scenario,
+        server: Arc<LiveServer>,
+        pace: f64,
+        options: McapOptions,
+    ) -> Result<Self, TelemetryError> {
+        check_every(&options)?;
+        Self::recorder(
+            None,
+            Some((server, Pacer::new(pace))),
+            IoFault::default(),
+            Path::new("<live view>"),
+            scenario,
+            options,
+            Vec::new(),
+        )
+    }
+}
+
+fn check_every(options: &McapOptions) -> Result<(), TelemetryError> {
+    if options.log_every_steps == 0 {
+        return Err(TelemetryError::Option {
+            field: "log_every_steps",
+            value: options.log_every_steps.to_string(),
+            reason: "must be >= 1 (1 logs every step)",
+        });
+    }
+    Ok(())
+}
+
 fn write_err(topic: &str) -> impl FnOnce(mcap::McapError) -> TelemetryError + '_ {
     move |source| TelemetryError::Write {
         topic: topic.to_string(),
@@ -434,15 +476,7 @@ impl<W: Write + Seek> McapSink<W> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
-        if options.log_every_steps == 0 {
-            return Err(TelemetryError::Option {
-                field: "log_every_steps",
-                value: options.log_every_steps.to_string(),
-                reason: "must be >= 1 (1 logs every step)",
-            });
-        }
-        let af = scenario.airframe.clone();
-        let metrics = Metrics::from_airframe(scenario.spec.step_s, &af)?;
+        check_every(&options)?;
         let opts = mcap::WriteOptions::new()
             .compression(options.compress.then_some(mcap::Compression::Zstd))
             .compression_level(options.compression_level)
@@ -452,9 +486,8 @@ impl<W: Write + Seek> McapSink<W> {
         let out = Guarded::new(out);
         let fault = out.fault().clone();
         let mut writer = opts.create(out).map_err(write_err("<header>"))?;
-        let topics = topics::all();
-        let mut channel_ids = Vec::with_capacity(topics.len());
-        for t in &topics {
+        let mut channel_ids = Vec::new();
+        for t in &topics::all() {
             if t.descriptor_set.is_empty() {
                 return Err(TelemetryError::MissingSchema {
                     topic: t.topic.to_string(),
@@ -498,12 +531,39 @@ impl<W: Write + Seek> McapSink<W> {
                 })
                 .map_err(write_err("<attachment>"))?;
         }
-        let n = topics.len();
         if let Some(e) = fault.error() {
             return Err(TelemetryError::io(name, e));
         }
+        Self::recorder(
+            Some(writer),
+            None,
+            fault,
+            name,
+            scenario,
+            options,
+            channel_ids,
+        )
+    }
+
+    /// The frame → message part shared by the file and the live view: metrics, events, flight
+    /// path; starts with the aircraft scene.
+    fn recorder(
+        writer: Option<mcap::Writer<Guarded<W>>>,
+        live: Option<(Arc<LiveServer>, Pacer)>,
+        fault: IoFault,
+        name: &Path,
+        scenario: &Scenario,
+        options: McapOptions,
+        channel_ids: Vec<u16>,
+    ) -> Result<Self, TelemetryError> {
+        let af = scenario.airframe.clone();
+        let metrics = Metrics::from_airframe(scenario.spec.step_s, &af)?;
+        let topics = topics::all();
+        let n = topics.len();
         let mut sink = Self {
-            writer: Some(writer),
+            writer,
+            live,
+            finished: false,
             fault,
             name: name.to_path_buf(),
             partial: None,
@@ -530,6 +590,16 @@ impl<W: Write + Seek> McapSink<W> {
         Ok(sink)
     }
 
+    /// Also stream every message to the live view `server`, paced at `pace` × real time.
+    pub fn with_live(mut self, server: Arc<LiveServer>, pace: f64) -> Result<Self, TelemetryError> {
+        // The aircraft scene went to the file before the live view was attached.
+        let scene = convert::aircraft_scene(&self.airframe, 0);
+        self.encode(topic_index::SCENE, &scene)?;
+        server.log(topic_index::SCENE, 0, &self.buf);
+        self.live = Some((server, Pacer::new(pace)));
+        Ok(self)
+    }
+
     /// Encode `msg` into the reused buffer and write it on channel `index` at `ns`.
     fn write<M: prost::Message>(
         &mut self,
@@ -537,19 +607,21 @@ impl<W: Write + Seek> McapSink<W> {
         ns: u64,
         msg: &M,
     ) -> Result<(), TelemetryError> {
-        let writer = self.writer.as_mut().ok_or(TelemetryError::Finished)?;
+        if self.finished {
+            return Err(TelemetryError::Finished);
+        }
         if let Some(e) = self.fault.error() {
             return Err(TelemetryError::io(&self.name, e));
         }
-        let topic = self.topics[index].topic;
-        self.buf.clear();
-        msg.encode(&mut self.buf)
-            .map_err(|source| TelemetryError::Encode {
-                topic: topic.to_string(),
-                source,
-            })?;
+        self.encode(index, msg)?;
         let sequence = self.sequences[index];
         self.sequences[index] = sequence.wrapping_add(1);
+        if let Some((live, _)) = &self.live {
+            live.log(index, ns, &self.buf);
+        }
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
         writer
             .write_to_known_channel(
                 &MessageHeader {
@@ -560,7 +632,17 @@ impl<W: Write + Seek> McapSink<W> {
                 },
                 &self.buf,
             )
-            .map_err(write_err(topic))
+            .map_err(write_err(self.topics[index].topic))
+    }
+
+    /// Encode `msg` of topic number `index` into the reused buffer.
+    fn encode<M: prost::Message>(&mut self, index: usize, msg: &M) -> Result<(), TelemetryError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|source| TelemetryError::Encode {
+                topic: self.topics[index].topic.to_string(),
+                source,
+            })
     }
 
     fn event(&mut self, ns: u64, level: Level, text: String) -> Result<(), TelemetryError> {
@@ -582,6 +664,12 @@ impl<W: Write + Seek> McapSink<W> {
         }
         let k = self.frames;
         self.frames += 1;
+        if let Some((live, pacer)) = &mut self.live {
+            pacer.wait(frame.t_s);
+            if k.is_multiple_of(PATH_POINT_EVERY) {
+                live.broadcast_time(ns);
+            }
+        }
         if k.is_multiple_of(self.every) {
             self.write_sample(frame, ns)?;
             self.unlogged_last = None;
@@ -730,12 +818,34 @@ impl<W: Write + Seek> McapSink<W> {
 
     /// Close the file: final flight path, a `foxglove.Log` saying how the run ended, then the
     /// summary section with all indexes. Returns the first error met while logging, if any.
-    pub fn finish(self, end: &RunEnd) -> Result<WriteSummary, TelemetryError> {
-        self.finish_into_inner(end).map(|(s, _)| s)
+    pub fn finish(mut self, end: &RunEnd) -> Result<WriteSummary, TelemetryError> {
+        if self.writer.is_some() {
+            return self.finish_into_inner(end).map(|(s, _)| s);
+        }
+        // The live view only: the same last records, counted here.
+        let (logging_error, tail) = self.write_tail(end);
+        self.finished = true;
+        if let Some(e) = logging_error {
+            return Err(e);
+        }
+        tail?;
+        let messages: Vec<(String, u64)> = self
+            .topics
+            .iter()
+            .zip(&self.sequences)
+            .map(|(t, &n)| (t.topic.to_string(), u64::from(n)))
+            .collect();
+        Ok(WriteSummary {
+            samples: self.samples,
+            message_count: messages.iter().map(|(_, n)| n).sum(),
+            messages,
+            chunk_count: 0,
+        })
     }
 
-    /// [`McapSink::finish`], returning the underlying writer too.
-    pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(WriteSummary, W), TelemetryError> {
+    /// The last sample of a decimated log, the final flight path and the `/log` record of how
+    /// the run ended: the first error met while logging, and the result of writing the tail.
+    fn write_tail(&mut self, end: &RunEnd) -> (Option<TelemetryError>, Result<(), TelemetryError>) {
         let mut logging_error = self.error.take();
         let ns = self.last_ns;
         // A decimated log always ends with the run's last sample (its end or its divergence).
@@ -756,6 +866,13 @@ impl<W: Write + Seek> McapSink<W> {
         let tail = self
             .write(topic_index::SCENE, ns, &scene)
             .and_then(|()| self.event(ns, level, text));
+        (logging_error, tail)
+    }
+
+    /// [`McapSink::finish`], returning the underlying writer too.
+    pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(WriteSummary, W), TelemetryError> {
+        let (logging_error, tail) = self.write_tail(end);
+        self.finished = true;
         let mut writer = self.writer.take().ok_or(TelemetryError::Finished)?;
         let summary = writer.finish().map_err(write_err("<summary>"));
         let out = writer.into_inner();
