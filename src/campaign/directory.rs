@@ -23,23 +23,40 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 /// The journal as read: records with their line numbers, and a torn last line if any.
-#[derive(Debug, Clone, Default)]
-pub struct JournalScan {
+#[derive(Debug, Clone)]
+pub struct JournalScan<T = RunRecord> {
     /// `(line number, record)` in file order.
-    pub records: Vec<(usize, RunRecord)>,
+    pub records: Vec<(usize, T)>,
     /// The line number of a torn (incomplete, unparsable) last line.
     pub torn_line: Option<usize>,
     /// Bytes of the journal up to the torn line (the length to cut it to).
     pub good_len: u64,
 }
 
+impl<T> Default for JournalScan<T> {
+    fn default() -> Self {
+        Self {
+            records: Vec::new(),
+            torn_line: None,
+            good_len: 0,
+        }
+    }
+}
+
 /// Read `dir/runs.jsonl` without changing it. A missing journal is an empty one.
 pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
-    let path = dir.join(JOURNAL);
-    let file = match File::open(&path) {
+    scan_lines(&dir.join(JOURNAL))
+}
+
+/// Read a JSON-lines journal of `T` (one complete line per entry) without changing it: only
+/// the very last line may be torn (reported, not an error); a missing file is empty.
+pub fn scan_lines<T: serde::de::DeserializeOwned>(
+    path: &Path,
+) -> Result<JournalScan<T>, CampaignError> {
+    let file = match File::open(path) {
         Ok(f) => f,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(JournalScan::default()),
-        Err(e) => return Err(io_err(&path, e)),
+        Err(e) => return Err(io_err(path, e)),
     };
     let mut reader = BufReader::new(file);
     let mut scan = JournalScan::default();
@@ -49,7 +66,7 @@ pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
         buf.clear();
         let n = reader
             .read_until(b'\n', &mut buf)
-            .map_err(|e| io_err(&path, e))?;
+            .map_err(|e| io_err(path, e))?;
         if n == 0 {
             break;
         }
@@ -57,9 +74,7 @@ pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
         let complete = buf.ends_with(b"\n");
         let parsed = std::str::from_utf8(&buf)
             .map_err(|e| e.to_string())
-            .and_then(|t| {
-                serde_json::from_str::<RunRecord>(t.trim_end()).map_err(|e| e.to_string())
-            });
+            .and_then(|t| serde_json::from_str::<T>(t.trim_end()).map_err(|e| e.to_string()));
         match parsed {
             Ok(r) if complete => {
                 scan.records.push((line_no, r));
@@ -87,13 +102,17 @@ pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
 
 /// Cut a torn last line off the journal (for `--resume`, after validation passed).
 pub fn repair_torn_tail(dir: &Path, good_len: u64) -> Result<(), CampaignError> {
-    let path = dir.join(JOURNAL);
+    cut_to(&dir.join(JOURNAL), good_len)
+}
+
+/// Cut the file at `path` to its first `good_len` bytes (a journal's torn last line) and sync.
+pub fn cut_to(path: &Path, good_len: u64) -> Result<(), CampaignError> {
     let f = OpenOptions::new()
         .write(true)
-        .open(&path)
-        .map_err(|e| io_err(&path, e))?;
-    f.set_len(good_len).map_err(|e| io_err(&path, e))?;
-    f.sync_all().map_err(|e| io_err(&path, e))
+        .open(path)
+        .map_err(|e| io_err(path, e))?;
+    f.set_len(good_len).map_err(|e| io_err(path, e))?;
+    f.sync_all().map_err(|e| io_err(path, e))
 }
 
 /// The first non-finite metric of a report, by name.

@@ -34,6 +34,7 @@ pub mod record;
 pub mod report;
 pub mod retain;
 pub mod runner;
+pub mod search;
 pub mod seed;
 pub mod spec;
 pub mod stats;

@@ -101,14 +101,20 @@ pub fn dispersed(
             Err(format!("{t} = {v}: the draw is not finite")),
         );
     }
+    let scenario = scenario_of(campaign, &values);
+    (values, scenario)
+}
+
+/// The base scenario of the campaign with `values` written into their targets (the dispersed
+/// scenario of a run, or of any point of the dispersion space).
+pub fn scenario_of(campaign: &Campaign, values: &[(Target, f64)]) -> Result<Scenario, String> {
     let mut spec = campaign.base.spec.clone();
-    for (t, v) in &values {
+    for (t, v) in values {
         if let Err(reason) = t.apply(&mut spec, *v) {
-            return (values.clone(), Err(format!("{t} = {v}: {reason}")));
+            return Err(format!("{t} = {v}: {reason}"));
         }
     }
-    let scenario = campaign.base.with_spec(spec).map_err(|e| e.to_string());
-    (values, scenario)
+    campaign.base.with_spec(spec).map_err(|e| e.to_string())
 }
 
 /// Run `index` of the campaign: draw, apply, build, fly (the single-run path, with the step
@@ -119,6 +125,31 @@ pub fn run_one(
     sinks: &mut [&mut dyn Sink],
 ) -> (RunRecord, Option<RunResult>) {
     let (values, scenario) = dispersed(campaign, index);
+    fly(campaign, index, values, scenario, sinks)
+}
+
+/// Fly the campaign's scenario at the given dispersed `values` (any point of the dispersion
+/// space, not only a draw), recorded as run `index`: the path of [`run_one`].
+pub fn run_values(
+    campaign: &Campaign,
+    index: u64,
+    values: Vec<(Target, f64)>,
+    sinks: &mut [&mut dyn Sink],
+) -> (RunRecord, Option<RunResult>) {
+    let scenario = match values.iter().find(|(_, v)| !v.is_finite()) {
+        Some((t, v)) => Err(format!("{t} = {v}: the value is not finite")),
+        None => scenario_of(campaign, &values),
+    };
+    fly(campaign, index, values, scenario, sinks)
+}
+
+fn fly(
+    campaign: &Campaign,
+    index: u64,
+    values: Vec<(Target, f64)>,
+    scenario: Result<Scenario, String>,
+    sinks: &mut [&mut dyn Sink],
+) -> (RunRecord, Option<RunResult>) {
     let seed = campaign.spec.seed;
     let invalid = |reason: String| RunRecord {
         index,

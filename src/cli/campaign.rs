@@ -13,6 +13,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+mod search;
+
 #[derive(Debug, clap::Subcommand)]
 pub enum CampaignCommand {
     /// Run (or resume, or extend) a campaign into a directory.
@@ -30,6 +32,8 @@ pub enum CampaignCommand {
     Merge(MergeArgs),
     /// Compare a campaign with a baseline: exit 0 no regression, 1 regression.
     Compare(CompareArgs),
+    /// Search the dispersion space for the worst case, seeded from the campaign's worst runs.
+    Search(search::SearchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -113,7 +117,7 @@ pub struct CompareArgs {
 }
 
 /// A run count: an integer, or an integer in scientific notation (`1e6`).
-fn parse_count(s: &str) -> Result<u64, String> {
+pub(crate) fn parse_count(s: &str) -> Result<u64, String> {
     if let Ok(n) = s.parse::<u64>() {
         return Ok(n);
     }
@@ -165,6 +169,7 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
             Ok(0)
         }
         CampaignCommand::Compare(a) => compare_cmd(&a),
+        CampaignCommand::Search(a) => search::run(&a),
     }
 }
 
