@@ -275,14 +275,15 @@ fn usage(message: String) -> CampaignError {
 
 /// Open the input: a campaign directory (whole and finished), or a spec (built-in name,
 /// `default` or a file) whose campaign is flown first into `out/campaign` (resumed there).
+/// Everything that can be checked is checked before `out` is created or anything is flown.
 fn open_input(
     input: &str,
     out: &Path,
     threads: usize,
     check: impl Fn(&Campaign, u64) -> Result<(), CampaignError>,
-) -> Result<CampaignDir, CampaignError> {
+) -> Result<(CampaignDir, DirLock), CampaignError> {
     let p = Path::new(input);
-    let dir = if p.is_dir() {
+    if p.is_dir() {
         if !p.join(output::MANIFEST).is_file() {
             return Err(usage(format!(
                 "{input}: not a campaign directory (no {}) and not a spec file",
@@ -295,31 +296,38 @@ fn open_input(
                 out.display()
             )));
         }
-        p.to_path_buf()
-    } else {
-        let campaign = Campaign::open(input)?;
-        check(&campaign, campaign.spec.runs)?;
-        let dir = out.join(CAMPAIGN_SUBDIR);
-        let opts = RunOptions {
-            threads: Some(threads),
-            resume: true,
-            ..Default::default()
-        };
-        run_campaign(&campaign, &dir, &opts, &mut NoProgress, &JsonRetainer)?;
-        dir
+        let d = whole(CampaignDir::open(p)?)?;
+        check(&d.campaign, d.records.len() as u64)?;
+        output::create_out_dir(out)?;
+        let lock = DirLock::exclusive(out)?;
+        return Ok((d, lock));
+    }
+    let campaign = Campaign::open(input)?;
+    check(&campaign, campaign.spec.runs)?;
+    output::create_out_dir(out)?;
+    let lock = DirLock::exclusive(out)?;
+    let dir = out.join(CAMPAIGN_SUBDIR);
+    let opts = RunOptions {
+        threads: Some(threads),
+        resume: true,
+        ..Default::default()
     };
-    let d = CampaignDir::open(&dir)?;
+    run_campaign(&campaign, &dir, &opts, &mut NoProgress, &JsonRetainer)?;
+    Ok((whole(CampaignDir::open(&dir)?)?, lock))
+}
+
+/// A search starts from a whole, finished campaign.
+fn whole(d: CampaignDir) -> Result<CampaignDir, CampaignError> {
     if d.manifest.shard != Shard::ALL || d.records.len() as u64 != d.manifest.spec.runs {
         return Err(usage(format!(
             "{}: holds {} of {} runs (shard {}): a search starts from a whole, finished \
              campaign (resume or merge it first)",
-            dir.display(),
+            d.path.display(),
             d.records.len(),
             d.manifest.spec.runs,
             d.manifest.shard
         )));
     }
-    check(&d.campaign, d.records.len() as u64)?;
     Ok(d)
 }
 
@@ -360,9 +368,7 @@ pub fn search(
         }
         Ok(())
     };
-    output::create_out_dir(out)?;
-    let mut lock = DirLock::exclusive(out)?;
-    let cdir = open_input(input, out, threads, check)?;
+    let (cdir, mut lock) = open_input(input, out, threads, check)?;
     let campaign = &cdir.campaign;
     let space = Space::of(campaign, &opts.bounds)?;
     let judge = Judge::new(campaign, objective);

@@ -128,7 +128,8 @@ pub fn population_size(dim: usize, seeds: usize) -> usize {
 
 /// Up to `n` candidates, worst (highest badness) first, none closer than [`DIVERSITY`] (RMS
 /// coordinate distance) to one chosen before; if too few are far enough apart, the closest
-/// passed-over ones fill in, still worst first. Ties keep the input order.
+/// passed-over ones fill in, still worst first, and points without badness last. Ties keep
+/// the input order.
 pub fn select_diverse(cands: &[Candidate], n: usize) -> Vec<usize> {
     let mut order: Vec<usize> = (0..cands.len()).collect();
     order.sort_by(|&i, &j| fitness(cands[j].badness).total_cmp(&fitness(cands[i].badness)));
@@ -141,9 +142,10 @@ pub fn select_diverse(cands: &[Candidate], n: usize) -> Vec<usize> {
         if chosen.len() == n {
             break;
         }
-        if chosen
-            .iter()
-            .all(|&c| rms(&cands[c].u, &cands[i].u) >= DIVERSITY)
+        if cands[i].badness.is_some()
+            && chosen
+                .iter()
+                .all(|&c| rms(&cands[c].u, &cands[i].u) >= DIVERSITY)
         {
             chosen.push(i);
         }

@@ -1,0 +1,543 @@
+//! `flightbench campaign search`: the optimiser finds a closed-form worst case that plain
+//! sampling misses at the same budget; on a short campaign it finds a case at least as bad as
+//! every campaign run and its rerun reproduces it bit for bit; the result does not depend on
+//! the thread count; a search killed with SIGKILL and run again ends with the same
+//! `search.json`; bad input is a clear error with exit 2.
+
+#[path = "common/campaign.rs"]
+mod common;
+
+use common::*;
+use flightbench::campaign::search::optimise::{
+    run_arm, select_diverse, Arm, ArmSettings, Candidate, EvalKey, Oracle,
+};
+use flightbench::campaign::search::{search, SearchOptions};
+use flightbench::campaign::CampaignError;
+use rand_chacha::rand_core::{RngCore, SeedableRng};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn flightbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A badness known in closed form on the unit cube: a quadratic hill of height 1 at `PEAK`,
+/// far from the middle where the "campaign" samples, with a kink (saturation) across it.
+const PEAK: [f64; 6] = [0.82, 0.14, 0.71, 0.27, 0.9, 0.58];
+
+fn hills(u: &[f64]) -> f64 {
+    let d2: f64 = u.iter().zip(PEAK).map(|(x, y)| (x - y) * (x - y)).sum();
+    1.0 - 2.0 * d2 - 0.5 * (u[0] - PEAK[0]).abs()
+}
+
+struct Hills;
+
+impl Oracle for Hills {
+    fn evaluate(&self, _key: EvalKey, u: &[f64]) -> Result<Option<f64>, CampaignError> {
+        Ok(Some(hills(u)))
+    }
+}
+
+fn uniform(r: &mut rand_chacha::ChaCha12Rng) -> f64 {
+    (r.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+}
+
+#[test]
+fn a_closed_form_worst_case_is_found_within_tolerance_and_plain_sampling_does_worse() {
+    let mut r = rand_chacha::ChaCha12Rng::seed_from_u64(7);
+    // The "campaign": 200 draws concentrated around the middle (sd 0.1), as a campaign's
+    // distributions concentrate around the nominal.
+    let campaign: Vec<Candidate> = (0..200)
+        .map(|_| {
+            let u: Vec<f64> = (0..6)
+                .map(|_| {
+                    let z: f64 = (0..12).map(|_| uniform(&mut r)).sum::<f64>() - 6.0;
+                    (0.5 + 0.1 * z).clamp(0.0, 1.0)
+                })
+                .collect();
+            let badness = Some(hills(&u));
+            Candidate { u, badness }
+        })
+        .collect();
+    let campaign_worst = campaign
+        .iter()
+        .map(|c| c.badness.unwrap())
+        .fold(f64::MIN, f64::max);
+    let budget = 400;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let settings = ArmSettings {
+        dim: 6,
+        budget,
+        seeds: 4,
+        rng_seed: 11,
+    };
+    let trace = run_arm(Arm::Seeded, &campaign, settings, &Hills, &pool).unwrap();
+    assert_eq!(
+        trace.len() as u64,
+        budget,
+        "the arm spends its budget exactly"
+    );
+    let best = trace
+        .iter()
+        .max_by(|a, b| a.badness.unwrap().total_cmp(&b.badness.unwrap()))
+        .unwrap();
+    let dist = best
+        .u
+        .iter()
+        .zip(PEAK)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt();
+    // Plain sampling of the box at the same budget.
+    let mut r = rand_chacha::ChaCha12Rng::seed_from_u64(99);
+    let sampled = (0..budget)
+        .map(|_| hills(&(0..6).map(|_| uniform(&mut r)).collect::<Vec<_>>()))
+        .fold(f64::MIN, f64::max);
+    let found = best.badness.unwrap();
+    println!(
+        "closed-form maximum 1 at {PEAK:?}: search {found:.6} at distance {dist:.4} after \
+         {budget} evaluations; campaign worst {campaign_worst:.4}; plain sampling {sampled:.4}"
+    );
+    assert!(
+        campaign_worst < 0.8,
+        "the campaign is far from the peak: {campaign_worst}"
+    );
+    assert!(found > 1.0 - 1e-3, "within 1e-3 of the maximum: {found}");
+    assert!(dist < 0.03, "within 0.03 of the peak: {dist}");
+    assert!(
+        found - sampled > 0.05,
+        "plain sampling from the same budget does measurably worse: {sampled}"
+    );
+    // Same settings, other pool size: the same points in the same order.
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let again = run_arm(Arm::Seeded, &campaign, settings, &Hills, &one).unwrap();
+    assert_eq!(again, trace);
+}
+
+#[test]
+fn seeds_are_the_worst_runs_kept_diverse_not_neighbours_of_one_case() {
+    // Five near-copies of the worst case, then three distinct, lesser ones.
+    let mut cands: Vec<Candidate> = (0..5)
+        .map(|i| Candidate {
+            u: vec![0.2 + 0.001 * i as f64, 0.2],
+            badness: Some(10.0 - 0.01 * i as f64),
+        })
+        .collect();
+    for (k, u) in [[0.8, 0.2], [0.2, 0.8], [0.8, 0.8]].into_iter().enumerate() {
+        cands.push(Candidate {
+            u: u.to_vec(),
+            badness: Some(5.0 - k as f64),
+        });
+    }
+    cands.push(Candidate {
+        u: vec![0.5, 0.5],
+        badness: None,
+    });
+    let chosen = select_diverse(&cands, 4);
+    assert_eq!(
+        chosen,
+        vec![0, 5, 6, 7],
+        "one of the cluster, then the distinct ones"
+    );
+    // Asked for more than are far apart: the passed-over ones fill in, worst first, and a
+    // point without badness comes last.
+    let all = select_diverse(&cands, 9);
+    assert_eq!(all, vec![0, 5, 6, 7, 1, 2, 3, 4, 8]);
+}
+
+/// A short campaign (8 s Herbst case 1) into `dir`.
+fn short_campaign_dir(name: &str, runs: u64) -> PathBuf {
+    let root = fresh_dir(name);
+    let spec = write_spec(&root, "short.toml", &short_spec_toml(runs, ""));
+    let dir = root.join("campaign");
+    let o = flightbench(&[
+        "campaign",
+        "run",
+        s(&spec),
+        "--out",
+        s(&dir),
+        "-q",
+        "--threads",
+        "2",
+    ]);
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{o:?}");
+    dir
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn on_a_short_campaign_the_search_is_at_least_as_bad_as_every_run_and_reruns_bit_for_bit() {
+    let dir = short_campaign_dir("search/short", 24);
+    let out = dir.parent().unwrap().join("search");
+    let o = flightbench(&[
+        "campaign",
+        "search",
+        s(&dir),
+        "--budget",
+        "24",
+        "--seeds",
+        "3",
+        "--threads",
+        "2",
+        "--out",
+        s(&out),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!("{stdout}");
+    let r = json(&out.join("search.json"));
+    let best = r["best"]["badness"].as_f64().unwrap();
+    // The campaign's worst, recomputed here from its own journal: the margin of its criteria.
+    let worst = r["campaign"]["worst_badness"].as_f64().unwrap();
+    assert!(best >= worst, "best {best} < campaign worst {worst}");
+    assert_eq!(r["beats_campaign"].as_bool().unwrap(), best > worst);
+    // Every evaluation is in search.json and in the journal, one line each.
+    let evals = r["evaluations"].as_array().unwrap();
+    let lines = std::fs::read_to_string(out.join("evaluations.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(evals.len(), lines);
+    assert_eq!(
+        evals.iter().filter(|e| e["arm"] == "seeded").count(),
+        24,
+        "the seeded arm spends its budget"
+    );
+    // The rerun command flies the worst case again, bit for bit.
+    let rerun = r["best"]["rerun"].as_str().unwrap();
+    assert_eq!(rerun, "flightbench run worst.scenario.toml --json");
+    let o = flightbench(&["run", s(&out.join("worst.scenario.toml")), "--json"]);
+    let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(again["metrics"], r["best"]["metrics"], "rerun is bit-exact");
+    assert!(out.join("worst.mcap").is_file());
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("data-series=\"3\"") && page.contains("echarts.init"));
+    assert!(!page.contains("src=\"http"), "the page is self-contained");
+
+    // The same search on one thread: the same search.json, byte for byte.
+    let out1 = dir.parent().unwrap().join("search-1thread");
+    let o = flightbench(&[
+        "campaign",
+        "search",
+        s(&dir),
+        "--budget",
+        "24",
+        "--seeds",
+        "3",
+        "--threads",
+        "1",
+        "--out",
+        s(&out1),
+    ]);
+    assert_eq!(o.status.code(), Some(0));
+    assert_eq!(
+        read(&out, "search.json"),
+        read(&out1, "search.json"),
+        "independent of the thread count"
+    );
+
+    // An objective expression: the best badness is that expression of the best's metrics.
+    let out2 = dir.parent().unwrap().join("search-rmse");
+    let o = flightbench(&[
+        "campaign",
+        "search",
+        s(&dir),
+        "--budget",
+        "8",
+        "--seeds",
+        "2",
+        "--objective",
+        "2 * rmse_deg - 1",
+        "--out",
+        s(&out2),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let r2 = json(&out2.join("search.json"));
+    let rmse = r2["best"]["metrics"]["rmse_deg"].as_f64().unwrap();
+    assert_eq!(r2["best"]["badness"].as_f64().unwrap(), 2.0 * rmse - 1.0);
+}
+
+#[test]
+fn a_search_killed_with_sigkill_and_run_again_ends_with_the_same_result() {
+    let dir = short_campaign_dir("search/kill", 24);
+    let root = dir.parent().unwrap().to_path_buf();
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "campaign",
+            "search",
+            s(&dir),
+            "--budget",
+            "90",
+            "--seeds",
+            "3",
+            "--threads",
+            "2",
+            "--out",
+            s(out),
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
+    };
+    let reference = root.join("uninterrupted");
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&reference))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+
+    let out = root.join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&out))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let journal = out.join("evaluations.jsonl");
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&journal)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if n >= 40 {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before the kill"
+        );
+        assert!(t0.elapsed().as_secs() < 300, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let rc = unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    assert_eq!(rc, 0);
+    let _ = child.wait();
+    assert!(!out.join("search.json").exists(), "killed before the end");
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&out))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        !stdout.contains(" 0 from the journal"),
+        "resumed from the journal: {stdout}"
+    );
+    assert_eq!(
+        read(&out, "search.json"),
+        read(&reference, "search.json"),
+        "killed and resumed = uninterrupted"
+    );
+    // Run once more: everything comes from the journal, nothing is flown.
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&out))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stdout).contains(" 0 flown now"));
+    assert_eq!(read(&out, "search.json"), read(&reference, "search.json"));
+}
+
+/// Expect exit 2 and every needle in stderr; nothing may be written to `out`.
+fn refused(args: &[&str], out: &Path, needles: &[&str]) {
+    let o = flightbench(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` missing from: {err}");
+    }
+    assert!(
+        !out.join("evaluations.jsonl").exists(),
+        "{args:?}: nothing may run"
+    );
+}
+
+#[test]
+fn bad_input_is_a_clear_error_with_exit_2() {
+    let dir = short_campaign_dir("search/bad", 4);
+    let root = dir.parent().unwrap().to_path_buf();
+    let out = root.join("out");
+    let d = s(&dir);
+    let o = s(&out);
+    refused(
+        &[
+            "campaign",
+            "search",
+            d,
+            "--objective",
+            "rmse_deg + wobble",
+            "--out",
+            o,
+        ],
+        &out,
+        &["unknown term `wobble`", "rmse_deg", "margin"],
+    );
+    refused(
+        &[
+            "campaign",
+            "search",
+            d,
+            "--objective",
+            "2 * (rmse_deg",
+            "--out",
+            o,
+        ],
+        &out,
+        &["--objective", "expected `)`"],
+    );
+    refused(
+        &["campaign", "search", d, "--budget", "0", "--out", o],
+        &out,
+        &["--budget must be >= 1"],
+    );
+    refused(
+        &["campaign", "search", d, "--seeds", "5", "--out", o],
+        &out,
+        &["--seeds 5 exceeds the campaign's 4 runs"],
+    );
+    refused(
+        &[
+            "campaign",
+            "search",
+            d,
+            "--bound",
+            "thrust.scale=1.05:0.95",
+            "--out",
+            o,
+        ],
+        &out,
+        &["thrust.scale=1.05:0.95", "the range is empty"],
+    );
+    refused(
+        &[
+            "campaign",
+            "search",
+            d,
+            "--bound",
+            "plant.wingspan=0:1",
+            "--out",
+            o,
+        ],
+        &out,
+        &["unknown dispersion target `plant.wingspan`"],
+    );
+    refused(
+        &[
+            "campaign",
+            "search",
+            d,
+            "--bound",
+            "plant.rate_limit_scale.dyl=0.8:1",
+            "--out",
+            o,
+        ],
+        &out,
+        &["`choice`"],
+    );
+    // A campaign whose dispersions are all fixed: nothing to search.
+    let fixed = short_spec_toml(4, "").replace("[[dispersions]]", "[[dispersions_unused]]");
+    let fixed = format!(
+        "{}\n[[dispersions]]\ntarget = \"thrust.scale\"\ndist = {{ kind = \"fixed\", value = 1.0 }}\n\
+         [[dispersions]]\ntarget = \"plant.rate_limit_scale.dyl\"\n\
+         dist = {{ kind = \"choice\", values = [0.9] }}\n",
+        fixed
+            .split("[[dispersions_unused]]")
+            .next()
+            .unwrap()
+    );
+    let spec = write_spec(&root, "fixed.toml", &fixed);
+    refused(
+        &["campaign", "search", s(&spec), "--out", o],
+        &out,
+        &["fixed.toml", "the search bounds are empty"],
+    );
+    // A directory that is not a campaign, and one holding only part of a campaign.
+    let empty = root.join("not-a-campaign");
+    std::fs::create_dir_all(&empty).unwrap();
+    refused(
+        &["campaign", "search", s(&empty), "--out", o],
+        &out,
+        &["not-a-campaign", "not a campaign directory"],
+    );
+    refused(
+        &["campaign", "search", d, "--out", d],
+        &out,
+        &["is the campaign directory"],
+    );
+    // An output directory holding another search.
+    let o2 = flightbench(&[
+        "campaign", "search", d, "--budget", "4", "--seeds", "2", "--out", o,
+    ]);
+    assert_eq!(
+        o2.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    let o3 = flightbench(&[
+        "campaign", "search", d, "--budget", "5", "--seeds", "2", "--out", o,
+    ]);
+    let err = String::from_utf8_lossy(&o3.stderr);
+    assert_eq!(o3.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("holds a search with other settings") && err.contains("budget"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_spec_is_flown_as_a_campaign_first_then_searched() {
+    let root = fresh_dir("search/spec");
+    let spec = write_spec(&root, "short.toml", &short_spec_toml(6, ""));
+    let out = root.join("out");
+    let opts = SearchOptions {
+        budget: Some(6),
+        seeds: Some(2),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let o = search(s(&spec), &out, &opts).unwrap();
+    assert!(out.join("campaign").join("runs.jsonl").is_file());
+    assert_eq!(o.result.campaign.runs, 6);
+    assert!(o.result.best.badness >= o.result.campaign.worst_badness.unwrap());
+    // The default-margin badness is negative exactly for the runs that pass.
+    let campaign = json(&out.join("campaign").join("summary.json"));
+    let failed = campaign["runs"].as_u64().unwrap() - campaign["passed"].as_u64().unwrap();
+    assert_eq!(o.result.campaign.failed, failed);
+    assert_eq!(
+        o.result.campaign.worst_badness.unwrap() > 0.0,
+        failed > 0,
+        "margin > 0 if and only if some run fails"
+    );
+}
