@@ -105,7 +105,7 @@ pub fn render(r: &SearchResult) -> String {
     });
     if let (Some(w), Some(s)) = (r.campaign.worst_badness, option["series"].get_mut(0)) {
         s["markLine"] = serde_json::json!({"symbol": "none",
-            "label": {"formatter": "campaign worst"},
+            "label": {"formatter": "campaign worst", "position": "insideEndTop"},
             "data": [{"yAxis": w}]});
     }
     let n_series = r.arms.len();
