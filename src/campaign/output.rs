@@ -96,6 +96,19 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
     Ok(())
 }
 
+/// The entries of `dir` that no flightbench writer put there: everything but the lock, the
+/// temporaries of [`write_atomic`] and the names in `ours`, sorted.
+pub(crate) fn foreign_files(dir: &Path, ours: &[&str]) -> Result<Vec<String>, CampaignError> {
+    let mut foreign: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| io_err(dir, e))?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != super::lock::LOCK && !n.contains(".tmp-") && !ours.contains(&n.as_str()))
+        .collect();
+    foreign.sort();
+    Ok(foreign)
+}
+
 /// A shard: the runs with `index % count == index_of_shard`. Strided, so extending a campaign
 /// from N to M runs keeps every existing run in its shard.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -195,15 +195,9 @@ pub fn run_campaign(
             });
         }
         // A fresh campaign goes into a new or empty directory: never among someone's files.
-        let foreign: Vec<String> = std::fs::read_dir(out)
-            .map_err(|e| io_err(out, e))?
-            .flatten()
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .filter(|n| n != super::lock::LOCK && !n.contains(".tmp-"))
-            .collect();
+        let foreign = output::foreign_files(out, &[])?;
         if !foreign.is_empty() {
             let mut shown = foreign.clone();
-            shown.sort();
             shown.truncate(3);
             return Err(CampaignError::Usage {
                 message: format!(

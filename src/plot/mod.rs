@@ -27,6 +27,14 @@ pub fn json_for_script(json: &str) -> String {
     json.replace('<', "\\u003c")
 }
 
+/// `s` as HTML text or attribute content (`&`, `<`, `>`, `"` escaped).
+pub fn escape_html(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -332,8 +332,8 @@ fn whole(d: CampaignDir) -> Result<CampaignDir, CampaignError> {
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => crate::clobber::same_file(&x, &y),
         _ => false,
     }
 }
@@ -559,13 +559,8 @@ fn check_settings(out: &Path, settings: &Settings) -> Result<(), CampaignError> 
         }
         return Ok(());
     }
-    let foreign: Vec<String> = std::fs::read_dir(out)
-        .map_err(|e| io_err(out, e))?
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n != super::lock::LOCK && n != CAMPAIGN_SUBDIR && !n.contains(".tmp-"))
-        .collect();
-    if let Some(f) = foreign.iter().min() {
+    let foreign = output::foreign_files(out, &[CAMPAIGN_SUBDIR])?;
+    if let Some(f) = foreign.first() {
         return Err(usage(format!(
             "{}: --out holds other files ({f}, …) and no search; choose a new or empty directory",
             out.display()

@@ -9,15 +9,8 @@
 //! writes `data-rendered="1"` on `body` once ECharts has drawn it.
 
 use super::SearchResult;
-use crate::plot::{json_for_script, script_element};
+use crate::plot::{escape_html as esc, json_for_script, script_element};
 use std::fmt::Write;
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
 
 fn num(v: Option<f64>) -> String {
     match v {
