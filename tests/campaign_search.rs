@@ -495,6 +495,46 @@ fn bad_input_is_a_clear_error_with_exit_2() {
         &out,
         &["is the campaign directory"],
     );
+    refused(
+        &["campaign", "search", d, "--seeds", "0", "--out", o],
+        &out,
+        &["--seeds must be >= 1"],
+    );
+    refused(
+        &["campaign", "search", d, "--threads", "0", "--out", o],
+        &out,
+        &["--threads must be >= 1"],
+    );
+    refused(
+        &["campaign", "search", d, "--budget", "ten", "--out", o],
+        &out,
+        &["ten"],
+    );
+    // Part of a campaign (its last journal line gone, as if interrupted) is not a start.
+    let partial = root.join("partial");
+    std::fs::create_dir_all(&partial).unwrap();
+    for f in ["manifest.json", "runs.jsonl"] {
+        std::fs::copy(dir.join(f), partial.join(f)).unwrap();
+    }
+    let journal = std::fs::read_to_string(partial.join("runs.jsonl")).unwrap();
+    let kept: Vec<&str> = journal.lines().take(3).collect();
+    std::fs::write(partial.join("runs.jsonl"), kept.join("\n") + "\n").unwrap();
+    refused(
+        &["campaign", "search", s(&partial), "--out", o],
+        &out,
+        &["holds 3 of 4 runs", "whole, finished campaign"],
+    );
+    // A spec's campaign is not flown into a directory that holds someone's files.
+    let foreign = root.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let spec = write_spec(&root, "ok.toml", &short_spec_toml(4, ""));
+    refused(
+        &["campaign", "search", s(&spec), "--out", s(&foreign)],
+        &foreign,
+        &["notes.txt", "no search"],
+    );
+    assert!(!foreign.join("campaign").exists(), "nothing flown");
     // An output directory holding another search.
     let o2 = flightbench(&[
         "campaign", "search", d, "--budget", "4", "--seeds", "2", "--out", o,

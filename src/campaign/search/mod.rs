@@ -281,6 +281,7 @@ fn open_input(
     out: &Path,
     threads: usize,
     check: impl Fn(&Campaign, u64) -> Result<(), CampaignError>,
+    ready: impl Fn(&Campaign) -> Result<(), CampaignError>,
 ) -> Result<(CampaignDir, DirLock), CampaignError> {
     let p = Path::new(input);
     if p.is_dir() {
@@ -300,12 +301,14 @@ fn open_input(
         check(&d.campaign, d.records.len() as u64)?;
         output::create_out_dir(out)?;
         let lock = DirLock::exclusive(out)?;
+        ready(&d.campaign)?;
         return Ok((d, lock));
     }
     let campaign = Campaign::open(input)?;
     check(&campaign, campaign.spec.runs)?;
     output::create_out_dir(out)?;
     let lock = DirLock::exclusive(out)?;
+    ready(&campaign)?;
     let dir = out.join(CAMPAIGN_SUBDIR);
     let opts = RunOptions {
         threads: Some(threads),
@@ -368,32 +371,40 @@ pub fn search(
         }
         Ok(())
     };
-    let (cdir, mut lock) = open_input(input, out, threads, check)?;
+    let rng_seed = opts.rng_seed;
+    let text = objective.text();
+    let settings_of = |c: &Campaign| -> Result<Settings, CampaignError> {
+        let space = Space::of(c, &opts.bounds)?;
+        Ok(Settings {
+            format: 1,
+            campaign_name: c.spec.name.clone(),
+            campaign_hash: c.hash.clone(),
+            campaign_runs: c.spec.runs,
+            objective: text.clone(),
+            budget: opts.budget.unwrap_or(c.spec.runs),
+            seeds,
+            rng_seed: rng_seed.unwrap_or(c.spec.seed),
+            population: population_size(space.len(), seeds),
+            bounds: space
+                .free
+                .iter()
+                .map(|&i| {
+                    let d = &space.dims[i];
+                    (d.target, serde_json::to_value(&d.axis).unwrap_or_default())
+                })
+                .collect(),
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+            git_revision: output::git_revision(),
+        })
+    };
+    // The directory must hold nothing or this search before a spec's campaign is flown.
+    let ready = |c: &Campaign| check_settings(out, &settings_of(c)?);
+    let (cdir, mut lock) = open_input(input, out, threads, check, ready)?;
     let campaign = &cdir.campaign;
     let space = Space::of(campaign, &opts.bounds)?;
     let judge = Judge::new(campaign, objective);
-    let budget = opts.budget.unwrap_or(campaign.spec.runs);
-    let settings = Settings {
-        format: 1,
-        campaign_name: campaign.spec.name.clone(),
-        campaign_hash: campaign.hash.clone(),
-        campaign_runs: campaign.spec.runs,
-        objective: judge.objective.text(),
-        budget,
-        seeds,
-        rng_seed: opts.rng_seed.unwrap_or(campaign.spec.seed),
-        population: population_size(space.len(), seeds),
-        bounds: space
-            .free
-            .iter()
-            .map(|&i| {
-                let d = &space.dims[i];
-                (d.target, serde_json::to_value(&d.axis).unwrap_or_default())
-            })
-            .collect(),
-        crate_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_revision: output::git_revision(),
-    };
+    let settings = settings_of(campaign)?;
+    let budget = settings.budget;
     check_settings(out, &settings)?;
     lock.claim()?;
     output::remove_stale_temporaries(out)?;
