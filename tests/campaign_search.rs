@@ -581,3 +581,41 @@ fn a_spec_is_flown_as_a_campaign_first_then_searched() {
         "margin > 0 if and only if some run fails"
     );
 }
+
+#[test]
+fn with_a_step_budget_the_rerun_command_still_reproduces_the_worst_case() {
+    let root = fresh_dir("search/budget");
+    let text = short_spec_toml(4, "").replacen(
+        "seed = 20210601",
+        "seed = 20210601\nmax_sim_time_s = 5.0",
+        1,
+    );
+    assert!(text.contains("max_sim_time_s = 5.0"));
+    let spec = write_spec(&root, "budget.toml", &text);
+    let out = root.join("out");
+    let opts = SearchOptions {
+        budget: Some(4),
+        seeds: Some(2),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let r = search(s(&spec), &out, &opts).unwrap().result;
+    assert_eq!(r.best.status, "budget", "every run is cut at 5 s");
+    assert_eq!(
+        r.best.rerun,
+        "flightbench run worst.scenario.toml --json --set duration_s=5"
+    );
+    let o = flightbench(&[
+        "run",
+        s(&out.join("worst.scenario.toml")),
+        "--json",
+        "--set",
+        "duration_s=5",
+    ]);
+    let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        again["metrics"],
+        serde_json::to_value(r.best.metrics).unwrap(),
+        "the same steps, the same metrics"
+    );
+}

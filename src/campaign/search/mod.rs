@@ -606,6 +606,18 @@ fn differences(a: &Settings, b: &Settings) -> String {
     s
 }
 
+/// The command that flies the worst case again from the search directory: `flightbench run`
+/// of its scenario, cut at the campaign's step budget when it has one shorter than the
+/// scenario (the metrics are those of the same steps; the status says `ok`, not `budget`).
+fn rerun_command(campaign: &Campaign) -> String {
+    let cut = campaign
+        .spec
+        .max_sim_time_s
+        .filter(|b| *b < campaign.base.spec.duration_s)
+        .map_or_else(String::new, |b| format!(" --set duration_s={b}"));
+    format!("flightbench run {WORST_SCENARIO} --json{cut}")
+}
+
 fn write_json(path: &Path, v: &impl Serialize) -> Result<(), CampaignError> {
     let text = serde_json::to_string_pretty(v).map_err(|e| io_err(path, e))?;
     write_atomic(path, format!("{text}\n").as_bytes())
@@ -740,7 +752,7 @@ fn assemble(
             passed: record.passed,
             failed_criteria: record.failed_criteria.clone(),
             metrics: record.metrics,
-            rerun: format!("flightbench run {WORST_SCENARIO} --json"),
+            rerun: rerun_command(campaign),
             scenario: WORST_SCENARIO.into(),
             mcap: WORST_MCAP.into(),
             distance: space.distance(&record.values),

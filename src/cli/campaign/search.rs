@@ -96,9 +96,14 @@ pub fn run(a: &SearchArgs) -> anyhow::Result<i32> {
          {:.3e} ({:.2} sigma)",
         d.mahalanobis, d.degrees_of_freedom, d.probability_farther, d.sigma_equivalent
     );
+    // search.json's command names the scenario relative to the search directory.
     println!(
-        "rerun: flightbench run {} --json",
-        out.join(WORST_SCENARIO).display()
+        "rerun: {}",
+        r.best.rerun.replacen(
+            WORST_SCENARIO,
+            &out.join(WORST_SCENARIO).display().to_string(),
+            1
+        )
     );
     let page = out.join(flightbench::campaign::search::PAGE);
     println!(
