@@ -348,6 +348,69 @@ impl Parser<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::airframe::N_ACT;
+
+    /// A record of the nightly campaign with the given metrics and status.
+    fn record(rmse: f64, w2: Option<f64>, status: RunStatus) -> RunRecord {
+        let mut m = crate::metrics::Metrics::new(0.01, [1.0; N_ACT], [1.0; N_ACT]).unwrap();
+        m.push(&crate::metrics::MetricSample::default()).unwrap();
+        let mut report = m.finish().unwrap();
+        report.rmse_deg = rmse;
+        report.manifold_time_w2_s = w2;
+        report.max_alpha_deg = 70.0;
+        report.min_vt_m_s = 60.0;
+        report.t_final_s = 30.0;
+        RunRecord {
+            index: 0,
+            seed: 0,
+            values: Vec::new(),
+            status,
+            metrics: Some(report),
+            passed: false,
+            failed_criteria: Vec::new(),
+            steps: 0,
+            wall_s: 0.0,
+        }
+    }
+
+    /// The margin of the nightly's criteria (`rmse_deg < 1.5`, `manifold_time_w2_s < 20`) and
+    /// envelope (alpha 95°, Vt 20 m/s): its largest normalised exceedance, by hand.
+    #[test]
+    fn the_margin_is_the_largest_normalised_exceedance_and_positive_exactly_when_failing() {
+        let c = Campaign::default_nightly().unwrap();
+        let j = Judge::new(&c, Objective::Margin);
+        let ok = RunStatus::Completed;
+        // Passing: max((0.75 − 1.5)/1.5, (4 − 20)/20, (70 − 95)/95, (20 − 60)/20) = −0.2632.
+        let b = j.badness(&record(0.75, Some(4.0), ok.clone())).unwrap();
+        assert!((b - (70.0 - 95.0) / 95.0).abs() < 1e-15, "{b}");
+        assert!(b < 0.0);
+        // RMSE criterion missed: (3 − 1.5)/1.5 = 1.
+        let b = j.badness(&record(3.0, Some(4.0), ok.clone())).unwrap();
+        assert!((b - 1.0).abs() < 1e-15, "{b}");
+        // W2 never reached: counts as the end time, (30 − 20)/20 = 0.5.
+        let b = j.badness(&record(0.75, None, ok)).unwrap();
+        assert!((b - 0.5).abs() < 1e-15, "{b}");
+        // Diverged at 12 s of 30: 1 + 18/30.
+        let div = RunStatus::Diverged {
+            t_s: 12.0,
+            reason: "alpha".into(),
+        };
+        let b = j.badness(&record(0.75, Some(4.0), div)).unwrap();
+        assert!((b - 1.6).abs() < 1e-12, "{b}");
+        // An invalid run has no badness, under any objective.
+        let inv = RunStatus::Invalid {
+            reason: "trim".into(),
+        };
+        assert_eq!(j.badness(&record(0.75, Some(4.0), inv.clone())), None);
+        let e = Judge::new(&c, Objective::parse(Some("rmse_deg")).unwrap());
+        assert_eq!(e.badness(&record(0.75, Some(4.0), inv)), None);
+        let e = Judge::new(
+            &c,
+            Objective::parse(Some("manifold_time_w2_s - 2 * margin")).unwrap(),
+        );
+        let b = e.badness(&record(3.0, None, RunStatus::Completed)).unwrap();
+        assert!((b - (30.0 - 2.0 * 1.0)).abs() < 1e-12, "{b}");
+    }
 
     #[test]
     fn expressions_parse_with_precedence_and_unknown_terms_are_named() {

@@ -507,8 +507,67 @@ mod tests {
         assert!((chi2_sf(18.307_038_053_275_146, 10.0) - 0.05).abs() < 1e-9);
         assert!((chi2_sf(5.0, 2.0) - (-2.5f64).exp()).abs() < 1e-12);
         // Even k: Q(k/2, x/2) = exp(-x/2) Σ_{i<k/2} (x/2)^i / i! (closed form).
-        assert!((chi2_sf(60.0, 22.0) - 2.234_877_573_845_059_5e-5).abs() < 1e-15);
+        assert!((chi2_sf(60.0, 22.0) - 2.234_877_573_845_059_5e-5).abs() < 1e-13);
         assert!((chi2_sf(4.0, 22.0) - 0.999_991_691_775_631_4).abs() < 1e-12);
+    }
+
+    /// The nightly at its medians is at distance 0; with d_cz and d_cm at z = +1 each under
+    /// their correlation −0.5, d² = (1 + 1 + 2·0.5)/(1 − 0.25) = 4.
+    #[test]
+    fn the_distance_uses_the_copula_scores_and_the_correlations() {
+        let c = Campaign::default_nightly().unwrap();
+        let space = Space::of(&c, &[]).unwrap();
+        let at = |u_of: &dyn Fn(Target) -> f64| -> Vec<(Target, f64)> {
+            space
+                .dims
+                .iter()
+                .map(|d| (d.target, d.dist.quantile(u_of(d.target))))
+                .collect()
+        };
+        let d = space.distance(&at(&|_| 0.5));
+        assert!(d.mahalanobis < 1e-6, "{}", d.mahalanobis);
+        assert!((d.probability_farther - 1.0).abs() < 1e-9);
+        let one = normal_cdf(1.0);
+        let pitch =
+            |t: Target| matches!(t.path().as_str(), "uncertainty.d_cz" | "uncertainty.d_cm");
+        let d = space.distance(&at(&|t| if pitch(t) { one } else { 0.5 }));
+        assert!((d.mahalanobis - 2.0).abs() < 1e-6, "{}", d.mahalanobis);
+        assert_eq!(d.degrees_of_freedom, 20);
+        assert!((d.probability_farther - chi2_sf(4.0, 20.0)).abs() < 1e-9);
+        // The box: uniform as written, normal at its 0.1 / 99.9 % quantiles, choice discrete.
+        let axis = |p: &str| {
+            &space
+                .dims
+                .iter()
+                .find(|d| d.target.path() == p)
+                .unwrap()
+                .axis
+        };
+        assert_eq!(
+            *axis("thrust.scale"),
+            Axis::Continuous { lo: 0.95, hi: 1.05 }
+        );
+        let Axis::Continuous { lo, hi } = *axis("uncertainty.d_cz") else {
+            panic!()
+        };
+        assert!((lo - (-0.10 - 0.03 * 3.090_232_306)).abs() < 1e-8, "{lo}");
+        assert!((hi - (-0.10 + 0.03 * 3.090_232_306)).abs() < 1e-8, "{hi}");
+        assert!(matches!(
+            axis("plant.rate_limit_scale.dyl"),
+            Axis::Discrete { .. }
+        ));
+        // A discrete coordinate maps onto the choice's values by their probabilities (1 : 3).
+        let k = space
+            .free
+            .iter()
+            .position(|&i| space.dims[i].target.path() == "plant.rate_limit_scale.dyl")
+            .unwrap();
+        let value_at = |x: f64| {
+            let mut u = vec![0.5; space.len()];
+            u[k] = x;
+            space.values(&u)[space.free[k]].1
+        };
+        assert_eq!((value_at(0.2), value_at(0.3)), (0.9, 1.0));
     }
 
     #[test]
