@@ -482,6 +482,13 @@ fn bad_input_is_a_clear_error_with_exit_2() {
         &out,
         &["fixed.toml", "the search bounds are empty"],
     );
+    // A path that is neither a directory nor a spec file.
+    let missing = root.join("no-such-campaign");
+    refused(
+        &["campaign", "search", s(&missing), "--out", o],
+        &out,
+        &["no-such-campaign"],
+    );
     // A directory that is not a campaign, and one holding only part of a campaign.
     let empty = root.join("not-a-campaign");
     std::fs::create_dir_all(&empty).unwrap();
@@ -618,4 +625,41 @@ fn with_a_step_budget_the_rerun_command_still_reproduces_the_worst_case() {
         serde_json::to_value(r.best.metrics).unwrap(),
         "the same steps, the same metrics"
     );
+}
+
+#[test]
+fn plain_monte_carlo_beyond_the_campaign_flies_the_campaign_extended() {
+    let dir = short_campaign_dir("search/extend", 4);
+    let out = dir.parent().unwrap().join("out");
+    let opts = SearchOptions {
+        budget: Some(7),
+        seeds: Some(2),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let r = search(s(&dir), &out, &opts).unwrap().result;
+    let mc: Vec<_> = r
+        .evaluations
+        .iter()
+        .filter(|e| e.arm == Arm::MonteCarlo)
+        .collect();
+    assert_eq!(
+        mc.iter().map(|e| e.a).collect::<Vec<_>>(),
+        vec![4, 5, 6],
+        "the campaign's 4 runs are free; 3 more draws make the budget"
+    );
+    let arm = r.arms.iter().find(|a| a.arm == Arm::MonteCarlo).unwrap();
+    assert_eq!(arm.evaluations, 7);
+    // The same draws and results as runs 4..7 of the campaign extended to 7 runs.
+    let extended = short_campaign(7);
+    for e in mc {
+        let (rec, _) = flightbench::campaign::record::run_one(&extended, e.a, &mut []);
+        let want: serde_json::Map<String, serde_json::Value> = rec
+            .values
+            .iter()
+            .map(|(t, v)| (t.path(), serde_json::json!(v)))
+            .collect();
+        assert_eq!(e.parameters, want, "run {}", e.a);
+        assert_eq!(e.status, rec.status.word());
+    }
 }
