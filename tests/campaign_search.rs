@@ -366,6 +366,40 @@ fn a_search_killed_with_sigkill_and_run_again_ends_with_the_same_result() {
         .unwrap();
     assert!(String::from_utf8_lossy(&o.stdout).contains(" 0 flown now"));
     assert_eq!(read(&out, "search.json"), read(&reference, "search.json"));
+
+    // A torn last line (a write cut by the kill) is cut off and its evaluation flown again.
+    let journal_text = read(&out, "evaluations.jsonl");
+    let mut lines: Vec<&str> = journal_text.lines().collect();
+    let last = lines.pop().unwrap();
+    let torn = format!("{}\n{}", lines.join("\n"), &last[..last.len() / 2]);
+    std::fs::write(&journal, torn).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&out))
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains(" 1 flown now"));
+    assert_eq!(read(&out, "search.json"), read(&reference, "search.json"));
+    assert_eq!(
+        read(&out, "evaluations.jsonl").lines().count(),
+        lines.len() + 1
+    );
+
+    // A corrupt line anywhere else is an error naming the journal and the line.
+    let text = read(&out, "evaluations.jsonl").replacen("{\"key\"", "{\"kez\"", 1);
+    std::fs::write(&journal, text).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args(&out))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("evaluations.jsonl: line 1"), "{err}");
 }
 
 /// Expect exit 2 and every needle in stderr; nothing may be written to `out`.
