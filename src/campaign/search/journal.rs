@@ -30,6 +30,9 @@ pub struct Line {
     pub record: RunRecord,
 }
 
+/// The journalled evaluations by key, with their line numbers.
+pub type Memo = HashMap<EvalKey, (usize, Line)>;
+
 /// The open journal and what it held when opened.
 pub struct EvalJournal {
     file: Mutex<File>,
@@ -39,15 +42,16 @@ pub struct EvalJournal {
 impl EvalJournal {
     /// Open `dir/evaluations.jsonl` for appending, returning the lines already in it (a torn
     /// last line cut off). An evaluation recorded twice must be recorded the same way.
-    pub fn open(dir: &Path) -> Result<(Self, HashMap<EvalKey, Line>), CampaignError> {
+    /// Lines come back by key, with their line numbers.
+    pub fn open(dir: &Path) -> Result<(Self, Memo), CampaignError> {
         let path = dir.join(EVALUATIONS);
         let scan = scan_lines::<Line>(&path)?;
         if scan.torn_line.is_some() {
             cut_to(&path, scan.good_len)?;
         }
-        let mut memo = HashMap::new();
+        let mut memo = Memo::new();
         for (line_no, l) in scan.records {
-            if let Some(prev) = memo.get(&l.key) {
+            if let Some((_, prev)) = memo.get(&l.key) {
                 if *prev != l {
                     return Err(CampaignError::Corrupt {
                         path: path.display().to_string(),
@@ -56,7 +60,7 @@ impl EvalJournal {
                     });
                 }
             }
-            memo.insert(l.key, l);
+            memo.entry(l.key).or_insert((line_no, l));
         }
         let file = OpenOptions::new()
             .create(true)

@@ -206,7 +206,7 @@ struct CampaignOracle<'a> {
     campaign: &'a Campaign,
     space: &'a Space,
     judge: &'a Judge,
-    memo: HashMap<EvalKey, Line>,
+    memo: journal::Memo,
     journal: EvalJournal,
     /// Every record of this search by key (journalled or flown now).
     records: Mutex<HashMap<EvalKey, RunRecord>>,
@@ -222,11 +222,11 @@ impl CampaignOracle<'_> {
         u: &[f64],
         fly: impl FnOnce() -> RunRecord,
     ) -> Result<Option<f64>, CampaignError> {
-        if let Some(l) = self.memo.get(&key) {
+        if let Some((line, l)) = self.memo.get(&key) {
             if l.u != u {
                 return Err(CampaignError::Corrupt {
                     path: self.journal_path.display().to_string(),
-                    line: 0,
+                    line: *line,
                     message: format!(
                         "evaluation {key:?} was journalled at another point: the journal is not \
                          this search's (remove the directory or choose another --out)"
