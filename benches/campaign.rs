@@ -1,8 +1,11 @@
 //! Campaign throughput: the default nightly campaign (full 30 s Herbst case 1 runs, every
 //! dispersion) cut to 16 runs, summary only, on 1 and 2 worker threads, and with the worst run
-//! retained as MCAP (flown again with the MCAP sink attached). Targets (issue "Monte Carlo
-//! campaigns"): 1000 runs ≤ 30 s on 2 cores, speed-up ≥ 1.8× from 1 to 2 threads, retention of
-//! the worst 10 adding ≤ 10 %.
+//! retained as MCAP (flown again with the MCAP sink attached), and without the trace store
+//! (`traces.bin`, every run's decimated trace, and the report's envelopes drawn from it).
+//! Targets (issue "Monte Carlo campaigns"): 1000 runs ≤ 30 s on 2 cores, speed-up ≥ 1.8× from 1
+//! to 2 threads, retention of the worst 10 adding ≤ 10 %; the trace store adding ≤ 15 % (its
+//! cost is per run — a sink sampling 17 signals — plus the envelopes of the report, both
+//! linear in the run count, so the ratio at 16 runs is the ratio at 1000).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
@@ -39,10 +42,16 @@ fn campaign_benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("campaign");
     group.sample_size(10);
     group.throughput(Throughput::Elements(RUNS));
-    for (name, campaign, threads) in [
-        ("nightly16_summary_1_thread", &summary_only, 1),
-        ("nightly16_summary_2_threads", &summary_only, 2),
-        ("nightly16_worst1_mcap_2_threads", &worst1, 2),
+    for (name, campaign, threads, skip_traces) in [
+        ("nightly16_summary_1_thread", &summary_only, 1, false),
+        ("nightly16_summary_2_threads", &summary_only, 2, false),
+        (
+            "nightly16_summary_2_threads_no_traces",
+            &summary_only,
+            2,
+            true,
+        ),
+        ("nightly16_worst1_mcap_2_threads", &worst1, 2, false),
     ] {
         group.bench_function(name, |b| {
             b.iter_batched(
@@ -50,6 +59,7 @@ fn campaign_benches(c: &mut Criterion) {
                 |dir| {
                     let opts = RunOptions {
                         threads: Some(threads),
+                        skip_traces,
                         ..Default::default()
                     };
                     let o = run_campaign(campaign, &dir, &opts, &mut NoProgress, &McapRetainer)

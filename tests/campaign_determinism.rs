@@ -6,8 +6,9 @@
 mod common;
 
 use common::*;
+use flightbench::campaign::directory::read_journal;
 use flightbench::campaign::merge::merge;
-use flightbench::campaign::output::{read_journal, Shard};
+use flightbench::campaign::output::Shard;
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::run_stem;
 use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};

@@ -123,7 +123,7 @@ fn a_diverging_dispersion_is_a_recorded_failure_and_the_campaign_completes() {
     let o = run_into(&c, &dir, 2);
     assert!(o.complete);
     assert_eq!(o.summary.runs, 8);
-    let recs = flightbench::campaign::output::read_journal(&dir, false).unwrap();
+    let recs = flightbench::campaign::directory::read_journal(&dir, false).unwrap();
     let extreme: Vec<_> = recs
         .iter()
         .filter(|r| {

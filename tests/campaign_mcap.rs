@@ -6,7 +6,7 @@
 mod common;
 
 use common::*;
-use flightbench::campaign::output::read_journal;
+use flightbench::campaign::directory::read_journal;
 use flightbench::campaign::retain::run_stem;
 use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
 use flightbench::campaign::McapRetainer;

@@ -1,5 +1,6 @@
 //! `report.html` in a real browser: headless Chromium loads the page from disk with the
-//! network disabled, the page's own script reports how many plots rendered, the page logs no
+//! network disabled, the page's own script reports how many charts rendered and which
+//! sections exist, the page logs no
 //! console error or warning and throws nothing, and a screenshot is saved under `target/`.
 //!
 //! Chromium logs every console message as `INFO:CONSOLE` whatever its level, so its stderr
@@ -83,9 +84,11 @@ fn tag_attr(dom: &str, tag: &str, name: &str) -> Option<String> {
     Some(tag[i..i + tag[i..].find('"')?].to_string())
 }
 
-/// `name="value"` of the `<body>` tag in the dumped DOM.
+/// `name="value"` of the `<body>` tag in the dumped DOM (after `</head>`: the embedded
+/// plotting library's code holds the text `<body` in a string).
 fn body_attr(dom: &str, name: &str) -> Option<String> {
-    tag_attr(dom, "body", name)
+    let after_head = dom.find("</head>").map_or(dom, |i| &dom[i..]);
+    tag_attr(after_head, "body", name)
 }
 
 /// The console probe. It runs before any script of the page, wraps `console.error` and
@@ -279,52 +282,58 @@ fn console_probe_reports_errors_warnings_and_exceptions() {
     assert_eq!(p.problems, vec!["console.warn: no-head".to_string()]);
 }
 
-#[test]
-fn report_renders_every_plot_without_console_errors() {
-    let chromium = chromium();
-    let dir = fresh_dir("report/campaign");
-    // Some runs fail (an extreme unsteady gain) so failed points and worst runs are drawn.
-    let text = short_spec_toml(16, "").replace(
-        "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"log_normal\", median = 1.0, sigma_ln = 0.10 }",
-        "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"choice\", values = [1.0, 5.0], weights = [3, 1] }",
-    );
-    let c = flightbench::campaign::Campaign::from_toml_str("report.toml", &text, None).unwrap();
-    let o = run_into(&c, &dir, 2);
-    assert!(
-        o.summary.failed > 0 && o.summary.passed > 0,
-        "want both outcomes"
-    );
-    let report = dir.join("report.html");
-    let html = std::fs::read_to_string(&report).unwrap();
+/// The report as the page's own script leaves it, checked: every chart drew marks, every
+/// expected section is there, no console error or warning, nothing thrown. Returns the DOM.
+fn check_report(chromium: &Path, dir: &Path, name: &str, sections: &[&str]) -> String {
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    // Nothing is fetched: outside the embedded library (whose own code names the SVG
+    // namespace URL) the page references no network address and no external file.
+    let own = html.replace(flightbench::plot::ECHARTS_JS, "");
     for forbidden in ["http://", "https://", "<link", "src=\""] {
-        assert!(!html.contains(forbidden), "report references `{forbidden}`");
+        assert!(
+            !own.contains(forbidden),
+            "{name}: report references `{forbidden}`"
+        );
     }
-    let expected_plots = html.matches("<svg class=\"plot\"").count();
-    assert!(expected_plots >= 10, "{expected_plots} plots");
-    let url = format!("file://{}", report.canonicalize().unwrap().display());
-
-    // The probed copy sits next to the report, so anything relative would resolve the same.
-    let Probed { dom, log, problems } = load_probed(&chromium, &dir, "report.probed.html", &html);
+    let expected_plots = html.matches("<div class=chart id=").count();
+    let Probed { dom, log, problems } =
+        load_probed(chromium, dir, &format!("{name}.probed.html"), &html);
     let total = body_attr(&dom, "data-plots-total");
     let rendered = body_attr(&dom, "data-plots-rendered");
     assert_eq!(
         total.as_deref(),
         Some(expected_plots.to_string().as_str()),
-        "the report's script did not run: {log}"
+        "{name}: the report's script did not run: {log}"
     );
-    assert_eq!(rendered, total, "plots with nothing drawn");
-    assert!(!dom.contains("data-empty=\"true\""));
+    assert_eq!(rendered, total, "{name}: charts with nothing drawn");
+    assert!(!dom.contains("data-empty=\"true\""), "{name}");
     assert!(
         problems.is_empty(),
-        "the report logged console errors/warnings or threw: {problems:?}"
+        "{name}: the report logged console errors/warnings or threw: {problems:?}"
     );
+    let present = body_attr(&dom, "data-sections").unwrap_or_default();
+    for s in sections {
+        assert!(
+            present.split(' ').any(|p| p == *s),
+            "{name}: section {s} missing from [{present}]"
+        );
+    }
+    eprintln!("{name}: {expected_plots} charts rendered, sections [{present}]");
+    dom
+}
 
-    let profile = fresh_dir("report/profile");
-    let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("campaign-report.png");
+/// A full-page screenshot of `dir/report.html` as `target/…/NAME.png`.
+fn screenshot(chromium: &Path, dir: &Path, name: &str) {
+    let url = format!(
+        "file://{}",
+        dir.join("report.html").canonicalize().unwrap().display()
+    );
+    let profile = fresh_dir(&format!("report/profile-{name}"));
+    let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.png"));
     let _ = std::fs::remove_file(&shot);
-    let out = browser(&chromium, &profile)
+    let out = browser(chromium, &profile)
         .arg(format!("--screenshot={}", shot.display()))
-        .arg("--window-size=1280,2400")
+        .arg("--window-size=1280,6000")
         .arg(&url)
         .output()
         .expect("chromium starts");
@@ -337,4 +346,146 @@ fn report_renders_every_plot_without_console_errors() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     assert!(png.len() > 20_000, "screenshot of {} bytes", png.len());
     eprintln!("screenshot: {}", shot.display());
+}
+
+/// The sections of every report; `verdict-details` only with a baseline.
+const SECTIONS: [&str; 7] = [
+    "headline",
+    "taxonomy",
+    "sensitivity",
+    "distributions",
+    "time-histories",
+    "worst-runs",
+    "statistics",
+];
+
+/// The short nightly in which an extreme unsteady gain (a quarter of the runs) fails runs.
+fn failing_spec(runs: u64, set: &str) -> String {
+    short_spec_toml(runs, "")
+        .replace(
+            "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"log_normal\", median = 1.0, sigma_ln = 0.10 }",
+            "target = \"unsteady.a_scale[3]\"\ndist = { kind = \"choice\", values = [1.0, 5.0], weights = [3, 1] }",
+        )
+        .replacen("set = [\"duration_s=8.0\"]", &format!("set = [\"duration_s=8.0\"{set}]"), 1)
+}
+
+#[test]
+fn report_renders_every_plot_without_console_errors() {
+    let chromium = chromium();
+    let dir = fresh_dir("report/campaign");
+    let c =
+        flightbench::campaign::Campaign::from_toml_str("report.toml", &failing_spec(16, ""), None)
+            .unwrap();
+    let o = run_into(&c, &dir, 2);
+    assert!(
+        o.summary.failed > 0 && o.summary.passed > 0,
+        "want both outcomes"
+    );
+    check_report(&chromium, &dir, "campaign-report", &SECTIONS);
+    screenshot(&chromium, &dir, "campaign-report");
+}
+
+/// A 500-run campaign, alone and against a baseline flown with a degraded inner-loop gain (and
+/// the degraded one against it): every section renders, and the page states the verdict, the
+/// top-ranked parameter and the failure taxonomy.
+#[test]
+fn a_500_run_report_and_a_comparison_with_a_degraded_baseline_render_completely() {
+    let chromium = chromium();
+    let good = fresh_dir("report/500");
+    let c =
+        flightbench::campaign::Campaign::from_toml_str("good.toml", &failing_spec(500, ""), None)
+            .unwrap();
+    let o = run_into(&c, &good, 2);
+    assert!(o.summary.failed > 0 && o.summary.passed > 0);
+    let dom = check_report(&chromium, &good, "report-500", &SECTIONS);
+    let s: serde_json::Value = serde_json::from_str(&read(&good, "summary.json")).unwrap();
+    let top = s["sensitivity"][0]["parameter"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    // The planted cause of this campaign: the extreme unsteady gain.
+    assert_eq!(top, "unsteady.a_scale[3]", "{:#?}", s["sensitivity"]);
+    assert!(dom.contains(&format!("Most influential parameter: <b>{top}</b>")));
+    assert!(dom.contains("Failures: "), "taxonomy line");
+    assert!(dom.contains("invalid draws (a property of the dispersion set)"));
+    assert!(dom.contains("Verdict: no baseline given"));
+    screenshot(&chromium, &good, "report-500");
+
+    let bad = fresh_dir("report/500-degraded");
+    let d = flightbench::campaign::Campaign::from_toml_str(
+        "degraded.toml",
+        &failing_spec(500, ", \"controller.a1=[0.5, 0.5]\""),
+        None,
+    )
+    .unwrap();
+    run_into(&d, &bad, 2);
+    // Against the degraded baseline the page states the verdict the comparison gives (the low
+    // gain tracks worse but works the nozzles less, so it is not better in every metric).
+    let (_, v) = flightbench::campaign::report::regenerate(&good, Some(&bad)).unwrap();
+    let v = v.unwrap();
+    let sections: Vec<&str> = SECTIONS
+        .iter()
+        .copied()
+        .chain(["verdict-details"])
+        .collect();
+    let dom = check_report(&chromium, &good, "report-500-vs-degraded", &sections);
+    let stated = if v.regression {
+        "REGRESSION"
+    } else {
+        "no regression"
+    };
+    assert!(dom.contains(&format!("Verdict against the baseline: {stated}")));
+    for r in &v.reasons {
+        assert!(
+            dom.contains(&r.replace('<', "&lt;")),
+            "reason {r} on the page"
+        );
+    }
+    assert!(dom.contains(&format!("Most influential parameter: <b>{top}</b>")));
+    screenshot(&chromium, &good, "report-500-vs-degraded");
+    // The degraded campaign against the good one: its tracking is a named regression.
+    let (_, v) = flightbench::campaign::report::regenerate(&bad, Some(&good)).unwrap();
+    let v = v.unwrap();
+    assert!(v.regression && v.paired);
+    assert!(
+        v.reasons
+            .iter()
+            .any(|r| r.starts_with("rmse_deg: median worse")),
+        "{:?}",
+        v.reasons
+    );
+    let dom = check_report(&chromium, &bad, "report-degraded-vs-500", &sections);
+    assert!(dom.contains("Verdict against the baseline: REGRESSION"));
+    assert!(dom.contains("rmse_deg: median worse"));
+    assert!(dom.contains("What changed in the spec"));
+    assert!(dom.contains("controller.a1"));
+    screenshot(&chromium, &bad, "report-degraded-vs-500");
+}
+
+/// 10,000 runs (a 2 s Herbst case 1, so the test stays short): the report stays under 10 MB —
+/// envelopes and thinned scatters, not 10,000 lines — and renders completely in the browser.
+#[test]
+fn a_10000_run_report_stays_under_10_mb_and_renders() {
+    let chromium = chromium();
+    let dir = fresh_dir("report/10k");
+    let text = failing_spec(10_000, "").replacen("duration_s=8.0", "duration_s=2.0", 1);
+    let c = flightbench::campaign::Campaign::from_toml_str("10k.toml", &text, None).unwrap();
+    let start = std::time::Instant::now();
+    let o = run_into(&c, &dir, 2);
+    eprintln!("10,000 runs in {:.1} s", start.elapsed().as_secs_f64());
+    assert_eq!(o.summary.runs, 10_000);
+    let bytes = std::fs::metadata(dir.join("report.html")).unwrap().len();
+    let traces = std::fs::metadata(dir.join("traces.bin")).unwrap().len();
+    eprintln!(
+        "10,000-run report: {:.2} MB; trace store {:.1} MB",
+        bytes as f64 / 1e6,
+        traces as f64 / 1e6
+    );
+    assert!(bytes < 10_000_000, "report of {bytes} bytes");
+    let start = std::time::Instant::now();
+    check_report(&chromium, &dir, "report-10k", &SECTIONS);
+    eprintln!("loaded in {:.1} s", start.elapsed().as_secs_f64());
+    screenshot(&chromium, &dir, "report-10k");
+    // The scratch campaign is large: it goes once checked.
+    std::fs::remove_dir_all(&dir).unwrap();
 }

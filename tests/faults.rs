@@ -386,7 +386,7 @@ fn a_non_finite_metric_is_an_invalid_run_and_the_directory_stays_usable() {
     reference(&spec, &out);
     // Run 3's energy came out infinite: the record becomes an invalid run naming the metric.
     let m = Manifest::read(&out).unwrap();
-    let mut records = flightbench::campaign::output::read_journal(&out, false).unwrap();
+    let mut records = flightbench::campaign::directory::read_journal(&out, false).unwrap();
     records[3].metrics.as_mut().unwrap().ec_j = f64::INFINITY;
     invalidate_non_finite(&mut records[3]);
     match &records[3].status {

@@ -2,10 +2,18 @@
 //! baseline campaign.
 //!
 //! Per verdict metric (all "lower is better" or "higher is better", see
-//! [`super::metric::Better`]), over the completed runs ("never" counts as the worst value):
-//! * the median regresses when it worsens by more than `p50_rel` **and** the two-sided
-//!   Mann–Whitney U test rejects equal distributions at level `alpha` (a shift that is both
-//!   material and significant);
+//! [`super::metric::Better`]), over the runs that flew — a run that diverged or was cut by the
+//! step budget, and a value "never", count as the *worst* value, so that percentiles and
+//! verdicts cannot improve because more runs diverged (survivorship); invalid draws never flew
+//! and are left out of the metrics (the failure rate counts them):
+//! * the median regresses when it worsens by more than `p50_rel` **and** a two-sided test
+//!   rejects "no change" at level `alpha` (a shift that is both material and significant): the
+//!   paired Wilcoxon signed-rank test on the run-by-run differences when run *i* flies the same
+//!   draws in both campaigns (same seed, run count and dispersed targets), else the
+//!   Mann–Whitney U test;
+//! * the metric regresses when more runs end at its worst value (diverged, cut, or "never")
+//!   than the allowed failure-rate increase `failure_rate_abs` permits — so a change that makes
+//!   more runs diverge is a regression in every metric, whatever the survivors look like;
 //! * the 95th percentile regresses when it worsens by more than `p95_rel`;
 //! * the maximum regresses when it worsens by more than `max_rel`.
 //!
@@ -13,16 +21,20 @@
 //! direction. The failure rate regresses when it rises by more than `failure_rate_abs`. The
 //! Kolmogorov–Smirnov statistic is reported alongside. The thresholds are those of the
 //! current campaign's `[verdict]` table. The current campaign's pass rate is stated as an
-//! order-statistics (Clopper–Pearson) lower bound at the configured confidence.
+//! order-statistics (Clopper–Pearson) lower bound at the configured confidence. When the spec
+//! hashes differ, the verdict lists what changed (spec fields and base scenario entries).
 
 use super::directory::CampaignDir;
 use super::metric::{Better, Metric};
 use super::output::{Manifest, Shard};
 use super::record::{RunRecord, RunStatus};
-use super::stats::{kolmogorov_smirnov, mann_whitney, quantile_sorted, TwoSample};
+use super::stats::{
+    kolmogorov_smirnov, mann_whitney, quantile_sorted, wilcoxon_signed_rank, TwoSample,
+};
 use super::summary::Demonstrated;
 use super::CampaignError;
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -48,6 +60,12 @@ pub struct MetricVerdict {
     pub max_shift: Option<f64>,
     pub mann_whitney: Option<TwoSample>,
     pub kolmogorov_smirnov: Option<TwoSample>,
+    /// The paired test on run-by-run differences (current − baseline, worse positive), when the
+    /// campaigns fly the same draws.
+    pub wilcoxon: Option<TwoSample>,
+    /// Runs at the metric's worst value (did not complete, or "never") in each campaign.
+    pub worst_runs_baseline: usize,
+    pub worst_runs_current: usize,
     pub regressed: bool,
     pub reasons: Vec<String>,
 }
@@ -77,8 +95,80 @@ pub struct Verdict {
     /// Caveats on reading the verdict (e.g. the two campaigns drew different cases).
     pub notes: Vec<String>,
     pub failure_rate: FailureRate,
+    /// Run *i* flies the same draws in both campaigns: the median uses the paired test.
+    pub paired: bool,
     pub metrics: Vec<MetricVerdict>,
     pub demonstrated: Demonstrated,
+    /// What differs between the two specs (empty when the hashes agree).
+    pub spec_changes: Vec<SpecChange>,
+}
+
+/// One difference between the baseline's and the current campaign's spec.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpecChange {
+    /// `spec.dispersions[3].dist.sigma`, `base scenario: controller.a1`.
+    pub path: String,
+    /// The value as JSON (`None`: absent on that side).
+    pub baseline: Option<String>,
+    pub current: Option<String>,
+}
+
+/// The leaves of a JSON value by path.
+fn leaves(prefix: &str, v: &serde_json::Value, out: &mut BTreeMap<String, String>) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                leaves(&p, x, out);
+            }
+        }
+        serde_json::Value::Array(a) if a.iter().any(|x| x.is_object() || x.is_array()) => {
+            for (i, x) in a.iter().enumerate() {
+                leaves(&format!("{prefix}[{i}]"), x, out);
+            }
+        }
+        other => {
+            out.insert(prefix.to_string(), other.to_string());
+        }
+    }
+}
+
+/// The differences between two manifests' effective specs and resolved base scenarios.
+pub fn spec_changes(baseline: &Manifest, current: &Manifest) -> Vec<SpecChange> {
+    let mut b = BTreeMap::new();
+    let mut c = BTreeMap::new();
+    let json = |m: &Manifest| serde_json::to_value(&m.spec).unwrap_or_default();
+    leaves("spec", &json(baseline), &mut b);
+    leaves("spec", &json(current), &mut c);
+    let toml_json = |t: &str| {
+        toml::from_str::<toml::Value>(t)
+            .ok()
+            .and_then(|v| serde_json::to_value(v).ok())
+            .unwrap_or_default()
+    };
+    leaves(
+        "base scenario",
+        &toml_json(&baseline.base_scenario_toml),
+        &mut b,
+    );
+    leaves(
+        "base scenario",
+        &toml_json(&current.base_scenario_toml),
+        &mut c,
+    );
+    let keys: std::collections::BTreeSet<&String> = b.keys().chain(c.keys()).collect();
+    keys.into_iter()
+        .filter(|k| b.get(*k) != c.get(*k))
+        .map(|k| SpecChange {
+            path: k.clone(),
+            baseline: b.get(k).cloned(),
+            current: c.get(k).cloned(),
+        })
+        .collect()
 }
 
 /// A finished, whole campaign: a verdict on part of one (an interrupted run or a single shard)
@@ -114,24 +204,42 @@ fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
     Ok((m, r))
 }
 
-/// Values of a metric over the completed runs, in the metric's worse-is-larger orientation
-/// ("never" = +∞), sorted.
-fn oriented(records: &[RunRecord], m: &Metric) -> Vec<f64> {
+/// A run's value of a metric in the worse-is-larger orientation: +∞ (the worst) when the run
+/// did not complete (diverged, cut by the budget) or the value is "never"; `None` for an
+/// invalid draw (it never flew).
+fn oriented_value(r: &RunRecord, m: &Metric) -> Option<f64> {
+    r.metrics.as_ref()?;
     let sign = if m.better() == Better::Higher {
         -1.0
     } else {
         1.0
     };
+    Some(match (&r.status, r.metric(m)) {
+        (RunStatus::Completed, Some(x)) => sign * x,
+        _ => f64::INFINITY,
+    })
+}
+
+/// Values of a metric over the runs that flew, oriented ([`oriented_value`]), sorted.
+fn oriented(records: &[RunRecord], m: &Metric) -> Vec<f64> {
     let mut v: Vec<f64> = records
         .iter()
-        .filter(|r| r.status == RunStatus::Completed)
-        .map(|r| match r.metric(m) {
-            Some(x) => sign * x,
-            None => f64::INFINITY,
-        })
+        .filter_map(|r| oriented_value(r, m))
         .collect();
     v.sort_by(f64::total_cmp);
     v
+}
+
+/// Run-by-run differences current − baseline (oriented, worse positive) of the runs that flew
+/// in both; two worst values differ by nothing.
+fn paired_differences(base: &[RunRecord], cur: &[RunRecord], m: &Metric) -> Vec<f64> {
+    let b: BTreeMap<u64, &RunRecord> = base.iter().map(|r| (r.index, r)).collect();
+    cur.iter()
+        .filter_map(|r| {
+            let (x, y) = (oriented_value(r, m)?, oriented_value(b.get(&r.index)?, m)?);
+            Some(if x == y { 0.0 } else { x - y })
+        })
+        .collect()
 }
 
 fn quantiles(v: &[f64], sign: f64) -> Quantiles {
@@ -167,6 +275,12 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
     let vd = &cm.spec.verdict;
     let mut reasons = Vec::new();
     let mut metrics = Vec::new();
+    let targets = |m: &Manifest| -> Vec<String> {
+        m.spec.dispersions.iter().map(|d| d.target.path()).collect()
+    };
+    let paired = cm.spec.seed == bm.spec.seed
+        && cm.spec.runs == bm.spec.runs
+        && targets(&cm) == targets(&bm);
     for m in &vd.metrics {
         let sign = if m.better() == Better::Higher {
             -1.0
@@ -187,6 +301,11 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
         };
         let mw = mann_whitney(&finite(&b), &finite(&a));
         let ks = kolmogorov_smirnov(&finite(&b), &finite(&a));
+        let wx = paired
+            .then(|| wilcoxon_signed_rank(&paired_differences(&br, &cr, m)))
+            .flatten();
+        let worst = |v: &[f64]| v.iter().filter(|x| x.is_infinite()).count();
+        let (wa, wb) = (worst(&a), worst(&b));
         let mut why = Vec::new();
         let name = m.name();
         let pct = |x: f64| {
@@ -196,16 +315,35 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
                 "to never".into()
             }
         };
-        if let (Some(s), Some(t)) = (p50, mw) {
+        let (test, test_name) = match wx {
+            Some(t) => (Some(t), "paired Wilcoxon"),
+            None => (mw, "Mann-Whitney"),
+        };
+        if let (Some(s), Some(t)) = (p50, test) {
             if s > vd.p50_rel && t.p_value < vd.alpha {
                 why.push(format!(
-                    "{name}: median worse by {} (allowed {:.1} %), Mann-Whitney p = {:.2e} < {}",
+                    "{name}: median worse by {} (allowed {:.1} %), {test_name} p = {:.2e} < {}",
                     pct(s),
                     vd.p50_rel * 100.0,
                     t.p_value,
                     vd.alpha
                 ));
             }
+        }
+        // Survivorship: more runs at the worst value is worse, whatever the survivors do.
+        let (fa, fb) = (
+            wa as f64 / a.len().max(1) as f64,
+            wb as f64 / b.len().max(1) as f64,
+        );
+        if fb - fa > vd.failure_rate_abs + 1e-12 {
+            why.push(format!(
+                "{name}: {wb} of {} runs at the worst value (diverged, cut or never) against {wa} \
+                 of {} (+{:.2} points, allowed +{:.2})",
+                b.len(),
+                a.len(),
+                (fb - fa) * 100.0,
+                vd.failure_rate_abs * 100.0
+            ));
         }
         if let Some(s) = p95 {
             if s > vd.p95_rel {
@@ -240,6 +378,9 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
             max_shift: mx,
             mann_whitney: mw,
             kolmogorov_smirnov: ks,
+            wilcoxon: wx,
+            worst_runs_baseline: wa,
+            worst_runs_current: wb,
             regressed: !why.is_empty(),
             reasons: why,
         });
@@ -276,7 +417,14 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
             cm.spec.seed, bm.spec.seed, cm.spec.runs, bm.spec.runs
         ));
     }
+    let spec_changes = if cm.spec_hash == bm.spec_hash {
+        Vec::new()
+    } else {
+        spec_changes(&bm, &cm)
+    };
     Ok(Verdict {
+        paired,
+        spec_changes,
         current: current.display().to_string(),
         baseline: baseline.display().to_string(),
         same_spec: cm.spec_hash == bm.spec_hash,
@@ -306,7 +454,7 @@ impl Verdict {
 
     /// A markdown report (for CI job summaries and pull-request comments).
     pub fn to_markdown(&self) -> String {
-        let f = |v: Option<f64>| v.map_or_else(|| "never".into(), |x| format!("{x:.4}"));
+        let f = |v: Option<f64>| v.map_or_else(|| "∞ (worst)".into(), |x| format!("{x:.4}"));
         let s = |v: Option<f64>| {
             v.map_or_else(
                 || "–".into(),
@@ -340,6 +488,19 @@ impl Verdict {
                 " (different spec hashes: the campaign spec — dispersions, criteria, thresholds — or the base scenario changed)"
             }
         );
+        if !self.spec_changes.is_empty() {
+            let _ = writeln!(m, "What changed in the spec (baseline → current):\n");
+            for c in &self.spec_changes {
+                let _ = writeln!(
+                    m,
+                    "- `{}`: {} → {}",
+                    c.path,
+                    c.baseline.as_deref().unwrap_or("(absent)"),
+                    c.current.as_deref().unwrap_or("(absent)")
+                );
+            }
+            m.push('\n');
+        }
         for r in &self.reasons {
             let _ = writeln!(m, "- **{r}**");
         }
@@ -357,12 +518,21 @@ impl Verdict {
             self.failure_rate.allowed_increase * 100.0
         );
         let _ = writeln!(m, "{}\n", self.demonstrated.statement);
-        m.push_str("| metric | p50 base | p50 now | Δp50 | p95 base | p95 now | Δp95 | max base | max now | Δmax | MWU p | KS D | verdict |\n");
-        m.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        let _ = writeln!(
+            m,
+            "Values of runs that diverged or were cut count as the worst (∞); {}.\n",
+            if self.paired {
+                "run i flies the same draws in both campaigns, so the median is judged by the paired Wilcoxon signed-rank test"
+            } else {
+                "the campaigns fly different draws, so the median is judged by the Mann-Whitney test"
+            }
+        );
+        m.push_str("| metric | p50 base | p50 now | Δp50 | p95 base | p95 now | Δp95 | max base | max now | Δmax | worst runs | Wilcoxon p | MWU p | KS D | verdict |\n");
+        m.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
         for v in &self.metrics {
             let _ = writeln!(
                 m,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} → {} | {} | {} | {} | {} |",
                 v.metric,
                 f(v.baseline.p50),
                 f(v.current.p50),
@@ -373,6 +543,10 @@ impl Verdict {
                 f(v.baseline.max),
                 f(v.current.max),
                 s(v.max_shift),
+                v.worst_runs_baseline,
+                v.worst_runs_current,
+                v.wilcoxon
+                    .map_or_else(|| "–".into(), |t| format!("{:.2e}", t.p_value)),
                 v.mann_whitney
                     .map_or_else(|| "–".into(), |t| format!("{:.2e}", t.p_value)),
                 v.kolmogorov_smirnov

@@ -13,11 +13,11 @@
 //! * an index recorded twice (overlapping resumes) carries the same result both times.
 
 use super::lock::DirLock;
-use super::metric::Metric;
-use super::output::{Manifest, JOURNAL};
-use super::record::{RunRecord, RunStatus};
+use super::output::{Manifest, JOURNAL, MANIFEST};
+use super::record::{non_finite_metric, RunRecord, RunStatus};
 use super::spec::Campaign;
 use super::{io_err, CampaignError};
+use crate::sim::scenario::Scenario;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -94,15 +94,6 @@ pub fn repair_torn_tail(dir: &Path, good_len: u64) -> Result<(), CampaignError> 
         .map_err(|e| io_err(&path, e))?;
     f.set_len(good_len).map_err(|e| io_err(&path, e))?;
     f.sync_all().map_err(|e| io_err(&path, e))
-}
-
-/// The first non-finite metric of a report, by name.
-pub fn non_finite_metric(r: &RunRecord) -> Option<(String, f64)> {
-    Metric::all().into_iter().find_map(|m| {
-        r.metric(&m)
-            .filter(|v| !v.is_finite())
-            .map(|v| (m.name(), v))
-    })
 }
 
 /// Check the records (with their line numbers) against the campaign of `manifest`; returns
@@ -266,5 +257,68 @@ impl CampaignDir {
             torn,
             lock,
         })
+    }
+}
+
+/// Read and validate the journal of `dir` against its manifest: a torn last line (a run being
+/// written when the process died) is dropped — and, with `repair`, cut off the file so
+/// appending can continue; a corrupt line anywhere else is an error. Records come back sorted
+/// by index; an index recorded twice must carry the same result.
+pub fn read_journal(dir: &Path, repair: bool) -> Result<Vec<RunRecord>, CampaignError> {
+    let scan = scan_journal(dir)?;
+    if repair && scan.torn_line.is_some() {
+        repair_torn_tail(dir, scan.good_len)?;
+    }
+    let manifest = Manifest::read(dir)?;
+    check_records(&manifest, dir, scan.records)
+}
+
+impl Campaign {
+    /// The campaign recorded in an output directory's manifest (for rerun, merge and resume
+    /// from a directory): the effective spec and the resolved base scenario, checked against
+    /// the recorded hash.
+    pub fn from_manifest(m: &Manifest, dir: &Path) -> Result<Self, CampaignError> {
+        let file = dir.join(MANIFEST).display().to_string();
+        let mut base =
+            Scenario::from_toml_str(&format!("{file} (base scenario)"), &m.base_scenario_toml)?;
+        if !m.base_scenario_source.is_empty() {
+            // Messages of a rebuilt run (e.g. an invalid dispersed scenario) name the scenario
+            // as the original run did, so records compare equal.
+            base.source = m.base_scenario_source.clone();
+        }
+        let c = Campaign::from_parts(
+            &file,
+            m.spec.clone(),
+            m.spec_toml.clone(),
+            m.spec_source.clone(),
+            base,
+        )?;
+        if c.hash != m.spec_hash {
+            return Err(CampaignError::HashMismatch {
+                dir: dir.display().to_string(),
+                expected: m.spec_hash.clone(),
+                found: c.hash,
+            });
+        }
+        Ok(c)
+    }
+
+    /// Load a campaign named on the command line: `default`, a spec file, or a campaign
+    /// output directory (its manifest).
+    pub fn open(what: &str) -> Result<Self, CampaignError> {
+        if what == "default" {
+            return Self::default_nightly();
+        }
+        let p = Path::new(what);
+        if !p.exists() {
+            if let Some(c) = Self::builtin(what) {
+                return c;
+            }
+        }
+        if p.is_dir() {
+            let m = Manifest::open(p)?;
+            return Self::from_manifest(&m, p);
+        }
+        Self::load(Some(p))
     }
 }

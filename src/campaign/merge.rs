@@ -12,6 +12,7 @@ use super::retain::{retain_runs, run_stem, Retainer};
 use super::runner::write_tables;
 use super::spec::Campaign;
 use super::summary::{select_retained, Summary};
+use super::traces::TraceSet;
 use super::CampaignError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -172,6 +173,7 @@ pub fn merge(
             super::output::RUNS_CSV,
             super::output::SUMMARY,
             super::output::REPORT,
+            super::output::TRACES,
         ] {
             let _ = std::fs::remove_file(out.join(f));
         }
@@ -247,6 +249,35 @@ fn write_merged(
         let campaign = Campaign::from_manifest(first, first_dir)?;
         retain_runs(&campaign, out, records, &missing, retainer, None)?;
     }
+    // The shards' traces, each run's from the shard that owns it.
+    let mut traces: Option<TraceSet> = None;
+    for (k, d) in dirs.iter().enumerate() {
+        let Some(mut set) = TraceSet::read(d)? else {
+            continue;
+        };
+        let mine: std::collections::BTreeSet<u64> = owner
+            .iter()
+            .filter(|(_, o)| **o == k)
+            .map(|(i, _)| *i)
+            .collect();
+        set.retain(&mine);
+        match &mut traces {
+            None => traces = Some(set),
+            Some(all) if all.header == set.header => all.runs.append(&mut set.runs),
+            Some(_) => {
+                return Err(CampaignError::Merge {
+                    reason: format!(
+                        "{}: its trace store has another layout than the first shard's",
+                        d.display()
+                    ),
+                })
+            }
+        }
+    }
+    if let Some(t) = &traces {
+        t.write(out)?;
+    }
+    super::report::write_report(out, &manifest.spec, &summary, records, None)?;
     manifest.write(out)?;
     Ok(summary)
 }

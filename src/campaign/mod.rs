@@ -26,6 +26,7 @@
 pub mod compare;
 pub mod directory;
 pub mod dispersion;
+pub mod history;
 pub mod lock;
 pub mod merge;
 pub mod metric;
@@ -35,9 +36,12 @@ pub mod report;
 pub mod retain;
 pub mod runner;
 pub mod seed;
+pub mod sensitivity;
 pub mod spec;
 pub mod stats;
 pub mod summary;
+pub mod taxonomy;
+pub mod traces;
 
 pub use dispersion::{Dispersion, Distribution, Target};
 pub use metric::Metric;

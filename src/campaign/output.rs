@@ -1,5 +1,5 @@
 //! The output directory: `manifest.json`, the append-only journal `runs.jsonl`, `runs.csv`,
-//! `summary.json`, `report.html` and `mcap/`.
+//! `summary.json`, `report.html`, `traces.bin`, `verdict.json` (with a baseline) and `mcap/`.
 //!
 //! Crash safety: every finished run is appended to `runs.jsonl` as one complete line with a
 //! single write (and the file is synced every second), so a killed process loses at most the
@@ -21,6 +21,10 @@ pub const RUNS_CSV: &str = "runs.csv";
 pub const SUMMARY: &str = "summary.json";
 pub const REPORT: &str = "report.html";
 pub const RETAINED_DIR: &str = "mcap";
+/// The decimated traces of every run ([`super::traces`]).
+pub const TRACES: &str = "traces.bin";
+/// The verdict against a baseline (`campaign run … --baseline`, `campaign report --baseline`).
+pub const VERDICT: &str = "verdict.json";
 
 /// Create the output directory `out` (and its parents). A path that exists as something other
 /// than a directory is bad input, not an I/O failure.
@@ -85,10 +89,12 @@ pub fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
     let entries = std::fs::read_dir(dir).map_err(|e| io_err(dir, e))?;
     for entry in entries.flatten() {
         let name = entry.file_name().to_string_lossy().into_owned();
-        let ours = [MANIFEST, RUNS_CSV, SUMMARY, REPORT].iter().any(|f| {
-            name.strip_prefix(&temporary_prefix(f))
-                .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
-        });
+        let ours = [MANIFEST, RUNS_CSV, SUMMARY, REPORT, TRACES, VERDICT]
+            .iter()
+            .any(|f| {
+                name.strip_prefix(&temporary_prefix(f))
+                    .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+            });
         if ours {
             std::fs::remove_file(entry.path()).map_err(|e| io_err(&entry.path(), e))?;
         }
@@ -361,19 +367,6 @@ impl Journal {
         self.last_sync = std::time::Instant::now();
         self.file.sync_data().map_err(|e| io_err(&self.path, e))
     }
-}
-
-/// Read and validate the journal of `dir` against its manifest ([`super::directory`]): a torn
-/// last line (a run being written when the process died) is dropped — and, with `repair`, cut
-/// off the file so appending can continue; a corrupt line anywhere else is an error. Records
-/// come back sorted by index; an index recorded twice must carry the same result.
-pub fn read_journal(dir: &Path, repair: bool) -> Result<Vec<RunRecord>, CampaignError> {
-    let scan = super::directory::scan_journal(dir)?;
-    if repair && scan.torn_line.is_some() {
-        super::directory::repair_torn_tail(dir, scan.good_len)?;
-    }
-    let manifest = Manifest::read(dir)?;
-    super::directory::check_records(&manifest, dir, scan.records)
 }
 
 /// Write the sorted journal as `runs.jsonl` (used by merge) atomically.

@@ -118,6 +118,24 @@ pub fn run_one(
     index: u64,
     sinks: &mut [&mut dyn Sink],
 ) -> (RunRecord, Option<RunResult>) {
+    run_one_traced(campaign, index, sinks, None)
+}
+
+/// A sink that needs the actuator magnitude limits of the airframe the run flies, known once the
+/// scenario is built (the decimated trace of [`super::traces`] stores deflections as fractions
+/// of them).
+pub trait LimitedSink: Sink {
+    fn set_limits(&mut self, mag_limit_rad: [f64; crate::model::airframe::N_ACT]);
+}
+
+/// [`run_one`] that also feeds `trace` (e.g. the run's decimated trace), told the actuator
+/// limits of the built airframe first.
+pub fn run_one_traced(
+    campaign: &Campaign,
+    index: u64,
+    sinks: &mut [&mut dyn Sink],
+    trace: Option<&mut dyn LimitedSink>,
+) -> (RunRecord, Option<RunResult>) {
     let (values, scenario) = dispersed(campaign, index);
     let seed = campaign.spec.seed;
     let invalid = |reason: String| RunRecord {
@@ -143,7 +161,15 @@ pub fn run_one(
     if let Some(budget) = campaign.spec.max_sim_time_s {
         built.n_steps = built.n_steps.min(steps_for(budget, built.step_s));
     }
-    let result = match run_built(&scenario, &built, sinks) {
+    let mut all: Vec<&mut dyn Sink> = Vec::with_capacity(sinks.len() + 1);
+    for s in sinks.iter_mut() {
+        all.push(&mut **s);
+    }
+    if let Some(t) = trace {
+        t.set_limits(built.closed_loop.plant.airframe.act_mag_limit);
+        all.push(t as &mut dyn Sink);
+    }
+    let result = match run_built(&scenario, &built, &mut all) {
         Ok(r) => r,
         Err(e) => return (invalid(e.to_string()), None),
     };
@@ -179,10 +205,19 @@ pub fn run_one(
     (record, Some(result))
 }
 
+/// The first non-finite metric of a report, by name.
+pub fn non_finite_metric(r: &RunRecord) -> Option<(String, f64)> {
+    Metric::all().into_iter().find_map(|m| {
+        r.metric(&m)
+            .filter(|v| !v.is_finite())
+            .map(|v| (m.name(), v))
+    })
+}
+
 /// A record whose metrics are not all finite becomes an invalid run that names the metric (a
 /// NaN would be written to the journal as `null` and could not be read back, nor ranked).
 pub fn invalidate_non_finite(record: &mut RunRecord) {
-    if let Some((m, v)) = super::directory::non_finite_metric(record) {
+    if let Some((m, v)) = non_finite_metric(record) {
         let was = match record.status.reason() {
             r if r.is_empty() => String::new(),
             r => format!(" (the run {r})"),

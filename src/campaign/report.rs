@@ -1,252 +1,87 @@
-//! `report.html`: one self-contained page (inline SVG and CSS, a few lines of inline script, no
-//! network access) with the campaign's counts and pass-rate statement, statistics per key
-//! metric, histograms and empirical CDFs of the key metrics, scatter plots of each key metric
-//! against each dispersed parameter (failed runs in red), the worst-run table and saturation
-//! statistics per actuator.
+//! `report.html`: one self-contained page (inline CSS, the vendored ECharts library
+//! [`crate::plot`], the data as inline JSON; no network access) that answers, in this order:
 //!
-//! Every plot is an `<svg class="plot">` whose data marks carry `class="mark"`; the inline
-//! script counts the plots whose marks have a non-empty bounding box and writes the count to
-//! `body[data-plots-rendered]` (and `data-plots-total`), which a headless-browser test reads.
+//! 1. **Headline** — the verdict against the baseline when one is given, the pass rate with its
+//!    order-statistics lower bound, the failure taxonomy in one line ([`super::taxonomy`]) and
+//!    the most influential parameter ([`super::sensitivity`]);
+//! 2. **Failure taxonomy** — diverged by reason, pass criteria missed by criterion, invalid draws
+//!    as a property of the dispersion set;
+//! 3. **Verdict** (with a baseline) — per metric, survivorship-honest, paired when possible, and
+//!    what changed in the spec;
+//! 4. **Sensitivity** — every parameter ranked (table), and only the top [`TOP_PLOTS`] plotted:
+//!    the ranking metric against the parameter, failed runs in red, the failure rate per bin on a
+//!    second axis (the failure region), the pass threshold labelled;
+//! 5. **Distributions** — the empirical CDF of each key metric over the runs that flew, on a log
+//!    axis when skewed (else zoomable), threshold and p50/p95 labelled, failed runs marked;
+//! 6. **Time histories** — percentile envelopes across every run from `traces.bin`
+//!    ([`super::traces`]) with the worst runs overlaid: α, β, ps against their references,
+//!    surfaces and nozzles against their limits, manifold residuals against their thresholds;
+//! 7. **Worst runs that flew** — the retained runs with their dispersed values, links to their
+//!    files in `mcap/` and a rerun command with the directory's absolute path (checked against
+//!    the journal by `campaign rerun`);
+//! 8. statistics and saturation tables.
+//!
+//! Every chart is a `<div class="chart">`; the page's script renders each with ECharts (SVG
+//! renderer), then writes to `<body>` how many charts drew marks (`data-plots-total`,
+//! `data-plots-rendered`) and which sections exist (`data-sections`), which the headless-browser
+//! test reads. Scatter points are thinned to [`MAX_SCATTER_POINTS`] passing runs per plot; every
+//! failed run is kept. A 10,000-run report stays a few MB: envelopes, not lines per run.
 
-use super::metric::Metric;
+use super::compare::Verdict;
+use super::directory::CampaignDir;
+use super::metric::{Better, Metric};
+use super::output::{write_atomic, REPORT, RETAINED_DIR, VERDICT};
 use super::record::{RunRecord, RunStatus};
+use super::retain::run_stem;
+use super::sensitivity::{failure_by_bin, worst_oriented, Influence};
 use super::spec::CampaignSpec;
-use super::stats::Describe;
+use super::stats::{quantile_sorted, Describe};
 use super::summary::Summary;
+use super::traces::{envelope, signal, TraceSet};
+use super::CampaignError;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::fmt::Write;
+use std::path::Path;
 
-/// Most passing and most failed runs drawn per scatter plot (each thinned evenly by index beyond
-/// this).
+/// Most passing runs drawn per scatter plot (evenly thinned by index beyond this); failed runs
+/// are all drawn.
 pub const MAX_SCATTER_POINTS: usize = 1500;
 
-fn esc(s: &str) -> String {
+/// Parameters plotted in the sensitivity section (the table ranks them all).
+pub const TOP_PLOTS: usize = 4;
+
+/// Worst runs overlaid on the envelopes.
+pub const OVERLAID_RUNS: usize = 5;
+
+/// Points of a CDF line (thinned evenly beyond this).
+const CDF_POINTS: usize = 400;
+
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
 
-fn fmt_num(v: Option<f64>) -> String {
+pub(crate) fn fmt_num(v: Option<f64>) -> String {
     match v {
         None => "–".into(),
         Some(0.0) => "0".into(),
+        Some(x) if !x.is_finite() => "∞".into(),
         Some(x) if x.abs() >= 1e5 || x.abs() < 1e-3 => format!("{x:.3e}"),
         Some(x) => format!("{x:.4}"),
     }
 }
 
-/// A linear axis mapping `[lo, hi]` onto `[a, b]` pixels.
-#[derive(Clone, Copy)]
-struct Axis {
-    lo: f64,
-    hi: f64,
-    a: f64,
-    b: f64,
-}
-
-impl Axis {
-    fn new(lo: f64, hi: f64, a: f64, b: f64) -> Self {
-        let (lo, hi) = if hi > lo {
-            (lo, hi)
-        } else {
-            let pad = if lo == 0.0 { 1.0 } else { lo.abs() * 0.05 };
-            (lo - pad, hi + pad)
-        };
-        Self { lo, hi, a, b }
+/// A value rounded to 5 significant digits for the page's data (`null` if not finite).
+pub(crate) fn num(x: f64) -> Value {
+    if !x.is_finite() {
+        return Value::Null;
     }
-    fn px(&self, v: f64) -> f64 {
-        self.a + (v - self.lo) / (self.hi - self.lo) * (self.b - self.a)
-    }
-}
-
-const W: f64 = 340.0;
-const H: f64 = 210.0;
-const ML: f64 = 52.0;
-const MR: f64 = 10.0;
-const MT: f64 = 24.0;
-const MB: f64 = 36.0;
-
-fn frame(out: &mut String, title: &str, xlabel: &str, x: Axis, y: Axis, ylabel: &str) {
-    let _ = write!(
-        out,
-        r#"<text x="{:.1}" y="15" class="t">{}</text><line x1="{ML}" y1="{:.1}" x2="{:.1}" y2="{:.1}" class="ax"/><line x1="{ML}" y1="{MT}" x2="{ML}" y2="{:.1}" class="ax"/>"#,
-        W / 2.0,
-        esc(title),
-        H - MB,
-        W - MR,
-        H - MB,
-        H - MB
-    );
-    for (v, anchor) in [(x.lo, "start"), (x.hi, "end")] {
-        let _ = write!(
-            out,
-            r#"<text x="{:.1}" y="{:.1}" class="l" text-anchor="{anchor}">{}</text>"#,
-            x.px(v),
-            H - MB + 13.0,
-            fmt_num(Some(v))
-        );
-    }
-    for v in [y.lo, y.hi] {
-        let _ = write!(
-            out,
-            r#"<text x="{:.1}" y="{:.1}" class="l" text-anchor="end">{}</text>"#,
-            ML - 3.0,
-            y.px(v) + 4.0,
-            fmt_num(Some(v))
-        );
-    }
-    let _ = write!(
-        out,
-        r#"<text x="{:.1}" y="{:.1}" class="l">{}</text><text x="12" y="{:.1}" class="l" transform="rotate(-90 12 {:.1})">{}</text>"#,
-        (ML + W - MR) / 2.0,
-        H - 6.0,
-        esc(xlabel),
-        (MT + H - MB) / 2.0,
-        (MT + H - MB) / 2.0,
-        esc(ylabel)
-    );
-}
-
-fn open_svg(kind: &str, name: &str) -> String {
-    format!(
-        r#"<svg class="plot" data-kind="{kind}" data-name="{}" viewBox="0 0 {W} {H}" width="{W}" height="{H}" role="img">"#,
-        esc(name)
-    )
-}
-
-fn empty_plot(out: &mut String, kind: &str, name: &str, title: &str) {
-    out.push_str(&open_svg(kind, name));
-    let _ = write!(
-        out,
-        r#"<text x="{:.1}" y="15" class="t">{}</text><text x="{:.1}" y="{:.1}" class="l mark" text-anchor="middle">no finite values</text></svg>"#,
-        W / 2.0,
-        esc(title),
-        W / 2.0,
-        H / 2.0
-    );
-}
-
-/// Histogram (30 equal bins between the minimum and maximum).
-fn histogram(out: &mut String, name: &str, values: &[f64], never: usize) {
-    let title = if never > 0 {
-        format!("{name} ({never} never)")
-    } else {
-        name.to_string()
-    };
-    if values.is_empty() {
-        return empty_plot(out, "hist", name, &title);
-    }
-    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
-    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let nb = 30usize;
-    let x = Axis::new(lo, hi, ML, W - MR);
-    let width = (x.hi - x.lo) / nb as f64;
-    let mut counts = vec![0usize; nb];
-    for v in values {
-        let k = (((v - x.lo) / width) as usize).min(nb - 1);
-        counts[k] += 1;
-    }
-    let cmax = counts.iter().copied().max().unwrap_or(1).max(1);
-    let y = Axis::new(0.0, cmax as f64, H - MB, MT);
-    out.push_str(&open_svg("hist", name));
-    frame(out, &title, name, x, y, "runs");
-    for (k, c) in counts.iter().enumerate() {
-        if *c == 0 {
-            continue;
-        }
-        let x0 = x.px(x.lo + k as f64 * width);
-        let x1 = x.px(x.lo + (k + 1) as f64 * width);
-        let y0 = y.px(*c as f64);
-        let _ = write!(
-            out,
-            r#"<rect class="mark bar" x="{x0:.2}" y="{y0:.2}" width="{:.2}" height="{:.2}"><title>{}–{}: {c}</title></rect>"#,
-            (x1 - x0 - 0.5).max(0.5),
-            (H - MB - y0).max(0.5),
-            fmt_num(Some(x.lo + k as f64 * width)),
-            fmt_num(Some(x.lo + (k + 1) as f64 * width)),
-        );
-    }
-    out.push_str("</svg>");
-}
-
-/// Empirical CDF as a step line.
-fn cdf(out: &mut String, name: &str, values: &[f64]) {
-    let title = format!("CDF of {name}");
-    if values.is_empty() {
-        return empty_plot(out, "cdf", name, &title);
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let n = v.len() as f64;
-    let x = Axis::new(v[0], v[v.len() - 1], ML, W - MR);
-    let y = Axis::new(0.0, 1.0, H - MB, MT);
-    out.push_str(&open_svg("cdf", name));
-    frame(out, &title, name, x, y, "fraction of runs");
-    let mut d = format!("M{:.2},{:.2}", x.px(v[0]), y.px(0.0));
-    // Thin very long CDFs to ~2000 vertices without changing their shape visibly.
-    let step = (v.len() / 2000).max(1);
-    for (i, val) in v.iter().enumerate() {
-        if i % step != 0 && i + 1 != v.len() {
-            continue;
-        }
-        let _ = write!(
-            d,
-            " L{:.2},{:.2} L{:.2},{:.2}",
-            x.px(*val),
-            y.px(i as f64 / n),
-            x.px(*val),
-            y.px((i + 1) as f64 / n)
-        );
-    }
-    let _ = write!(
-        out,
-        r#"<path class="mark line" d="{d}"/><line class="ref" x1="{ML}" x2="{:.1}" y1="{:.2}" y2="{:.2}"/></svg>"#,
-        W - MR,
-        y.px(0.95),
-        y.px(0.95)
-    );
-}
-
-/// Scatter of a metric against a dispersed value; failed runs drawn in red.
-fn scatter(out: &mut String, xname: &str, yname: &str, pts: &[(f64, f64, bool)]) {
-    let title = format!("{yname} vs {xname}");
-    let name = format!("{yname}|{xname}");
-    let finite: Vec<&(f64, f64, bool)> = pts
-        .iter()
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect();
-    if finite.is_empty() {
-        return empty_plot(out, "scatter", &name, &title);
-    }
-    let (mut xl, mut xh, mut yl, mut yh) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in &finite {
-        xl = xl.min(p.0);
-        xh = xh.max(p.0);
-        yl = yl.min(p.1);
-        yh = yh.max(p.1);
-    }
-    let x = Axis::new(xl, xh, ML + 3.0, W - MR - 3.0);
-    let y = Axis::new(yl, yh, H - MB - 3.0, MT + 3.0);
-    out.push_str(&open_svg("scatter", &name));
-    frame(out, &title, xname, x, y, yname);
-    // One path of dots per class (a few bytes per run, so large campaigns stay light):
-    // passing runs in blue, failed runs in red on top (runs.csv and the worst-run table name
-    // them).
-    for (passed, class) in [(true, "pt"), (false, "bad")] {
-        let mut dots = String::new();
-        for p in finite.iter().filter(|p| p.2 == passed) {
-            let _ = write!(dots, "M{:.1} {:.1}h.01", x.px(p.0), y.px(p.1));
-        }
-        if !dots.is_empty() {
-            let _ = write!(out, r#"<path class="mark {class}" d="{dots}"/>"#);
-        }
-    }
-    out.push_str("</svg>");
+    format!("{x:.4e}")
+        .parse::<f64>()
+        .map_or(Value::Null, |v| json!(v))
 }
 
 /// At most `cap` of `items`, evenly thinned by position (first kept).
@@ -255,41 +90,613 @@ fn thin<T: Copy>(items: &[T], cap: usize) -> Vec<T> {
     items.iter().step_by(step).copied().collect()
 }
 
+/// The unit of a metric, from its name's suffix.
+pub(crate) fn unit(metric: &str) -> &'static str {
+    let m = metric.rsplit('.').next().unwrap_or(metric);
+    for (suffix, unit) in [
+        ("_deg", "deg"),
+        ("_dps", "deg/s"),
+        ("_s", "s"),
+        ("_j", "J"),
+        ("_pa", "Pa"),
+        ("_m_s", "m/s"),
+        ("_fraction", "fraction"),
+        ("episodes", "count"),
+    ] {
+        if m.ends_with(suffix) {
+            return unit;
+        }
+    }
+    ""
+}
+
+/// `name [unit]`.
+pub(crate) fn label(name: &str) -> String {
+    match unit(name) {
+        "" => name.to_string(),
+        u => format!("{name} [{u}]"),
+    }
+}
+
+/// Is a positive sample skewed enough for a log axis (p99 over p1 or max over median beyond
+/// 30)?
+fn skewed(sorted: &[f64]) -> bool {
+    let (Some(lo), Some(p50), Some(p99)) = (
+        quantile_sorted(sorted, 0.01),
+        quantile_sorted(sorted, 0.5),
+        quantile_sorted(sorted, 0.99),
+    ) else {
+        return false;
+    };
+    let max = sorted.last().copied().unwrap_or(0.0);
+    lo > 0.0 && (p99 / lo > 30.0 || max / p50 > 30.0)
+}
+
+/// One chart of the page.
+struct Chart {
+    id: String,
+    kind: &'static str,
+    option: Value,
+}
+
+/// Common option parts: no animation (the page renders at once), title, grid, legend.
+fn base_option(title: &str, subtitle: &str) -> Value {
+    json!({
+        "animation": false,
+        "title": {"text": title, "subtext": subtitle, "left": "center",
+                  "textStyle": {"fontSize": 13}, "subtextStyle": {"fontSize": 11}},
+        "grid": {"left": 70, "right": 60, "top": 62, "bottom": 70},
+        "legend": {"bottom": 0, "textStyle": {"fontSize": 11}},
+        "tooltip": {"trigger": "item", "confine": true},
+    })
+}
+
+fn axis(kind: &str, name: &str, log: bool) -> Value {
+    json!({
+        "type": if log { "log" } else { kind },
+        "name": name, "nameLocation": "middle", "nameGap": 30,
+        "scale": true,
+        "axisLabel": {"fontSize": 10},
+        "splitLine": {"show": true, "lineStyle": {"color": "#eee"}},
+    })
+}
+
+/// A labelled horizontal (`yAxis`) or vertical (`xAxis`) line.
+fn mark(along: &str, at: f64, text: &str, color: &str) -> Value {
+    json!({along: num(at), "label": {"formatter": text, "fontSize": 10, "color": color},
+           "lineStyle": {"color": color, "type": "dashed", "width": 1.5}})
+}
+
+const PASS_COLOR: &str = "#4a78c2";
+const FAIL_COLOR: &str = "#d62728";
+const DIVERGED_COLOR: &str = "#7b1113";
+
+/// The pass criteria on a metric, as (value, label) lines.
+fn thresholds(spec: &CampaignSpec, m: &Metric) -> Vec<(f64, String)> {
+    spec.pass
+        .iter()
+        .filter(|c| c.metric == *m)
+        .map(|c| (c.value, format!("pass: {c}")))
+        .collect()
+}
+
+/// The class of a run for plots: passed, failed (flew, missed a criterion), diverged (or cut).
+fn class(r: &RunRecord) -> &'static str {
+    match r.status {
+        RunStatus::Completed if r.passed => "passed",
+        RunStatus::Completed => "failed",
+        _ => "diverged",
+    }
+}
+
+/// The sensitivity plot of parameter `k`: the metric against the parameter by class, and the
+/// failure rate per bin on the right axis.
+fn sensitivity_chart(
+    spec: &CampaignSpec,
+    records: &[RunRecord],
+    k: usize,
+    inf: &Influence,
+    metric: &Metric,
+) -> Chart {
+    let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
+    let point = |r: &&RunRecord| -> Option<Value> {
+        let x = r.values.get(k)?.1;
+        let y = r.metric(metric)?;
+        Some(json!([num(x), num(y), r.index]))
+    };
+    let passing: Vec<&RunRecord> = flew.iter().copied().filter(|r| r.passed).collect();
+    let mut ys: Vec<f64> = flew
+        .iter()
+        .filter_map(|r| r.metric(metric))
+        .filter(|v| v.is_finite())
+        .collect();
+    ys.sort_by(f64::total_cmp);
+    let log = skewed(&ys);
+    let mut series = Vec::new();
+    for (name, color, symbol, pts) in [
+        (
+            "passed",
+            PASS_COLOR,
+            "circle",
+            thin(&passing, MAX_SCATTER_POINTS),
+        ),
+        (
+            "failed",
+            FAIL_COLOR,
+            "diamond",
+            flew.iter()
+                .copied()
+                .filter(|r| class(r) == "failed")
+                .collect(),
+        ),
+        (
+            "diverged",
+            DIVERGED_COLOR,
+            "triangle",
+            flew.iter()
+                .copied()
+                .filter(|r| class(r) == "diverged")
+                .collect(),
+        ),
+    ] {
+        let data: Vec<Value> = pts.iter().filter_map(point).collect();
+        let mut s = json!({"name": name, "type": "scatter", "data": data, "symbol": symbol,
+                           "symbolSize": if name == "passed" { 4 } else { 7 },
+                           "itemStyle": {"color": color, "opacity": if name == "passed" { 0.5 } else { 0.9 }}});
+        if name == "passed" {
+            let lines: Vec<Value> = thresholds(spec, metric)
+                .into_iter()
+                .map(|(v, t)| mark("yAxis", v, &t, "#2a7d2a"))
+                .collect();
+            if !lines.is_empty() {
+                s["markLine"] = json!({"symbol": "none", "silent": true, "data": lines});
+            }
+        }
+        series.push(s);
+    }
+    let bins = failure_by_bin(records, k, 12);
+    let overall = inf_rate(records);
+    let bars: Vec<Value> = bins
+        .iter()
+        .map(|(lo, hi, n, f)| {
+            let rate = if *n == 0 { 0.0 } else { *f as f64 / *n as f64 };
+            json!([num(0.5 * (lo + hi)), num(100.0 * rate), n, f])
+        })
+        .collect();
+    let region: Vec<Value> = bins
+        .iter()
+        .filter(|(_, _, n, f)| *n > 0 && (*f as f64 / *n as f64) > (2.0 * overall).max(0.05))
+        .map(|(lo, hi, _, _)| json!([{"xAxis": num(*lo)}, {"xAxis": num(*hi)}]))
+        .collect();
+    series.push(json!({
+        "name": "failure rate per bin [%]", "type": "bar", "yAxisIndex": 1, "data": bars,
+        "barWidth": "90%", "itemStyle": {"color": "rgba(214,39,40,0.16)"}, "z": 0,
+        "markArea": {"silent": true, "itemStyle": {"color": "rgba(214,39,40,0.08)"},
+                     "label": {"show": true, "position": "insideTop", "formatter": "failure region", "fontSize": 10},
+                     "data": region},
+    }));
+    let measure = match (inf.ks_failure, inf.auc_failure) {
+        (Some(d), Some(a)) => format!("KS D = {d:.3}, AUC = {a:.3}"),
+        _ => format!("{} = {:.3}", inf.measure, inf.value),
+    };
+    let mut o = base_option(
+        &format!("{} against {}", metric.name(), inf.parameter),
+        &measure,
+    );
+    o["xAxis"] = axis("value", &inf.parameter, false);
+    o["yAxis"] = json!([
+        axis("value", &label(&metric.name()), log),
+        {"type": "value", "name": "failed [%]", "min": 0, "max": 100, "position": "right",
+         "splitLine": {"show": false}, "axisLabel": {"fontSize": 10}},
+    ]);
+    o["series"] = Value::Array(series);
+    o["dataZoom"] =
+        json!([{"type": "inside", "xAxisIndex": 0}, {"type": "inside", "yAxisIndex": 0}]);
+    o["_names"] = json!([inf.parameter, label(&metric.name())]);
+    Chart {
+        id: format!("sens-{k}"),
+        kind: "scatter",
+        option: o,
+    }
+}
+
+/// The failure rate over the runs that flew.
+fn inf_rate(records: &[RunRecord]) -> f64 {
+    let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
+    if flew.is_empty() {
+        return 0.0;
+    }
+    flew.iter().filter(|r| !r.passed).count() as f64 / flew.len() as f64
+}
+
+/// The CDF of a key metric over the runs that flew (a run that did not complete at its worst,
+/// beyond the axis), with failed runs marked and thresholds and percentiles labelled.
+fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize) -> Chart {
+    let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
+    let sign = if m.better() == Better::Higher {
+        -1.0
+    } else {
+        1.0
+    };
+    let mut all: Vec<(f64, &RunRecord)> = flew
+        .iter()
+        .map(|r| (sign * worst_oriented(r, m), *r))
+        .collect();
+    all.sort_by(|a, b| (sign * a.0).total_cmp(&(sign * b.0)));
+    let total = all.len().max(1) as f64;
+    let finite: Vec<(usize, f64, &RunRecord)> = all
+        .iter()
+        .enumerate()
+        .filter(|(_, (v, _))| v.is_finite())
+        .map(|(i, (v, r))| (i, *v, *r))
+        .collect();
+    let worst = all.len() - finite.len();
+    let mut sorted: Vec<f64> = finite.iter().map(|p| p.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let log = skewed(&sorted);
+    let line: Vec<Value> = thin(&finite, CDF_POINTS)
+        .iter()
+        .map(|(i, v, _)| json!([num(*v), num((*i + 1) as f64 / total)]))
+        .collect();
+    let failed: Vec<Value> = finite
+        .iter()
+        .filter(|(_, _, r)| !r.passed)
+        .map(|(i, v, r)| json!([num(*v), num((*i + 1) as f64 / total), r.index]))
+        .collect();
+    let mut lines: Vec<Value> = thresholds(spec, m)
+        .into_iter()
+        .map(|(v, t)| mark("xAxis", v, &t, "#2a7d2a"))
+        .collect();
+    // Percentiles over every run that flew, the worst included (as compare counts them).
+    let q = |p: f64| -> Option<f64> {
+        let k = ((all.len() as f64 - 1.0) * p).round() as usize;
+        all.get(k).map(|x| x.0).filter(|v| v.is_finite())
+    };
+    for (p, name) in [(0.5, "p50"), (0.95, "p95")] {
+        if let Some(v) = q(p) {
+            lines.push(mark(
+                "xAxis",
+                v,
+                &format!("{name} = {}", fmt_num(Some(v))),
+                "#555",
+            ));
+        }
+    }
+    let sub = if worst > 0 {
+        format!(
+            "{} runs that flew; {worst} at the worst value (diverged, cut or never) lie beyond the axis",
+            all.len()
+        )
+    } else {
+        format!("{} runs that flew", all.len())
+    };
+    let mut o = base_option(&format!("CDF of {}", m.name()), &sub);
+    o["xAxis"] = axis("value", &label(&m.name()), log);
+    o["yAxis"] = json!({"type": "value", "min": 0, "max": 1, "name": "fraction of runs",
+                        "nameLocation": "middle", "nameGap": 40, "axisLabel": {"fontSize": 10}});
+    o["series"] = json!([
+        {"name": "all runs that flew", "type": "line", "step": "end", "showSymbol": false,
+         "data": line, "lineStyle": {"color": PASS_COLOR, "width": 1.5}, "itemStyle": {"color": PASS_COLOR},
+         "markLine": {"symbol": "none", "silent": true, "data": lines}},
+        {"name": "failed runs", "type": "scatter", "data": failed, "symbolSize": 6,
+         "itemStyle": {"color": FAIL_COLOR}},
+    ]);
+    if !log {
+        o["dataZoom"] = json!([{"type": "inside", "xAxisIndex": 0}, {"type": "slider", "xAxisIndex": 0, "height": 14, "bottom": 22}]);
+    }
+    o["_names"] = json!([label(&m.name()), "fraction of runs"]);
+    Chart {
+        id: format!("cdf-{n}"),
+        kind: "scatter",
+        option: o,
+    }
+}
+
+/// One time-history envelope: percentile bands (lines on a log axis) of `series`, the median of
+/// `reference` dashed, the worst runs overlaid, labelled limit lines.
+#[allow(clippy::too_many_arguments)]
+fn envelope_chart(
+    id: &str,
+    title: &str,
+    yname: &str,
+    times: &[f64],
+    series: &[(u64, Vec<f64>)],
+    reference: Option<&[(u64, Vec<f64>)]>,
+    overlay: &[(u64, bool)],
+    limits: &[(f64, String)],
+    log: bool,
+) -> Chart {
+    let points = times.len();
+    let qs = [0.05, 0.25, 0.5, 0.75, 0.95];
+    let (env, alive) = envelope(series, points, &qs);
+    let pair = |v: &[f64]| -> Vec<Value> {
+        times
+            .iter()
+            .zip(v)
+            .map(|(t, y)| json!([num(*t), num(*y)]))
+            .collect()
+    };
+    let mut out = Vec::new();
+    if log {
+        for (j, name, width) in [(0usize, "p5", 1.0), (2, "median", 2.0), (4, "p95", 1.0)] {
+            out.push(json!({"name": name, "type": "line", "showSymbol": false, "data": pair(&env[j]),
+                            "lineStyle": {"color": PASS_COLOR, "width": width, "type": if j == 2 { "solid" } else { "dashed" }},
+                            "itemStyle": {"color": PASS_COLOR}}));
+        }
+    } else {
+        let diff =
+            |a: &[f64], b: &[f64]| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x - y).collect() };
+        for (lo, hi, name, stack, alpha) in [
+            (0usize, 4usize, "p5–p95", "outer", 0.18),
+            (1, 3, "p25–p75", "inner", 0.30),
+        ] {
+            out.push(json!({"name": name, "type": "line", "stack": stack, "showSymbol": false, "silent": true,
+                            "data": pair(&env[lo]), "lineStyle": {"opacity": 0}, "itemStyle": {"color": PASS_COLOR},
+                            "tooltip": {"show": false}, "legendHoverLink": false}));
+            out.push(json!({"name": name, "type": "line", "stack": stack, "showSymbol": false, "silent": true,
+                            "data": pair(&diff(&env[hi], &env[lo])), "lineStyle": {"opacity": 0},
+                            "areaStyle": {"color": format!("rgba(74,120,194,{alpha})")}, "itemStyle": {"color": PASS_COLOR},
+                            "tooltip": {"show": false}}));
+        }
+        out.push(json!({"name": "median", "type": "line", "showSymbol": false, "data": pair(&env[2]),
+                        "lineStyle": {"color": PASS_COLOR, "width": 2}, "itemStyle": {"color": PASS_COLOR}}));
+    }
+    if let Some(r) = reference {
+        let (renv, _) = envelope(r, points, &[0.5]);
+        out.push(json!({"name": "reference (median)", "type": "line", "showSymbol": false, "data": pair(&renv[0]),
+                        "lineStyle": {"color": "#222", "width": 1.2, "type": "dashed"}, "itemStyle": {"color": "#222"}}));
+    }
+    let by_index: BTreeMap<u64, &Vec<f64>> = series.iter().map(|(i, v)| (*i, v)).collect();
+    for (i, passed) in overlay {
+        if let Some(v) = by_index.get(i) {
+            let color = if *passed { "#8c6d1f" } else { FAIL_COLOR };
+            out.push(json!({"name": format!("run {i}{}", if *passed { "" } else { " (failed)" }),
+                            "type": "line", "showSymbol": false, "data": pair(v), "_run": i,
+                            "lineStyle": {"color": color, "width": 1, "opacity": 0.85}, "itemStyle": {"color": color}}));
+        }
+    }
+    if let Some(first) = out.first_mut() {
+        let lines: Vec<Value> = limits
+            .iter()
+            .map(|(v, t)| mark("yAxis", *v, t, FAIL_COLOR))
+            .collect();
+        if !lines.is_empty() {
+            first["markLine"] = json!({"symbol": "none", "silent": true, "data": lines});
+        }
+    }
+    let ended = alive.first().copied().unwrap_or(0) - alive.last().copied().unwrap_or(0);
+    let sub = format!(
+        "{} runs; bands p5–p95 and p25–p75{}",
+        alive.first().copied().unwrap_or(0),
+        if ended > 0 {
+            format!("; {ended} runs ended early (diverged or cut) and leave the envelope")
+        } else {
+            String::new()
+        }
+    );
+    let mut o = base_option(title, &sub);
+    o["tooltip"] = json!({"trigger": "axis", "confine": true});
+    o["xAxis"] = axis("value", "t [s]", false);
+    o["xAxis"]["min"] = json!(0);
+    o["xAxis"]["max"] = num(times.last().copied().unwrap_or(1.0));
+    o["yAxis"] = axis("value", yname, log);
+    o["series"] = Value::Array(out);
+    o["dataZoom"] = json!([{"type": "inside", "xAxisIndex": 0}]);
+    Chart {
+        id: id.to_string(),
+        kind: "envelope",
+        option: o,
+    }
+}
+
+/// The time-history charts from the trace store.
+fn envelope_charts(traces: &TraceSet, overlay: &[(u64, bool)]) -> Vec<Chart> {
+    let times = traces.header.times();
+    let col = |name: &str| {
+        signal(name)
+            .map(|s| traces.column_series(s))
+            .unwrap_or_default()
+    };
+    // The largest of a group of signals at each instant (NaN once the run ended).
+    let group_max = |names: &[&str]| -> Vec<(u64, Vec<f64>)> {
+        let cols: Vec<Vec<(u64, Vec<f64>)>> = names.iter().map(|n| col(n)).collect();
+        let Some(first) = cols.first() else {
+            return Vec::new();
+        };
+        first
+            .iter()
+            .enumerate()
+            .map(|(r, (i, v))| {
+                let m: Vec<f64> = (0..v.len())
+                    .map(|k| {
+                        cols.iter().map(|c| c[r].1[k]).fold(f64::NAN, |a, b| {
+                            if a.is_nan() || b > a {
+                                b
+                            } else {
+                                a
+                            }
+                        })
+                    })
+                    .collect();
+                (*i, m)
+            })
+            .collect()
+    };
+    let sat = |what: &str| {
+        vec![
+            (1.0, format!("magnitude limit M ({what})")),
+            (0.98, "saturated (0.98 M, MODEL.md §9)".to_string()),
+        ]
+    };
+    let deg_s = 0.1;
+    let deg_s2 = 0.5;
+    let mut v = vec![
+        envelope_chart(
+            "env-alpha",
+            "α against its reference",
+            "α [deg]",
+            &times,
+            &col("alpha"),
+            Some(&col("alpha_ref")),
+            overlay,
+            &[],
+            false,
+        ),
+        envelope_chart(
+            "env-beta",
+            "β against its reference",
+            "β [deg]",
+            &times,
+            &col("beta"),
+            Some(&col("beta_ref")),
+            overlay,
+            &[],
+            false,
+        ),
+        envelope_chart(
+            "env-ps",
+            "ps against its reference",
+            "ps [deg/s]",
+            &times,
+            &col("ps"),
+            Some(&col("ps_ref")),
+            overlay,
+            &[],
+            false,
+        ),
+        envelope_chart(
+            "env-surfaces",
+            "Surfaces: largest |δ|/M of da, de, dr",
+            "|δ|/M [fraction of limit]",
+            &times,
+            &group_max(&["da", "de", "dr"]),
+            None,
+            overlay,
+            &sat("surfaces"),
+            false,
+        ),
+        envelope_chart(
+            "env-nozzles",
+            "Nozzles: largest |δ|/M of dyl, dyr, dzl, dzr",
+            "|δ|/M [fraction of limit]",
+            &times,
+            &group_max(&["dyl", "dyr", "dzl", "dzr"]),
+            None,
+            overlay,
+            &sat("nozzles"),
+            false,
+        ),
+        envelope_chart(
+            "env-r1",
+            "Manifold residuals r_W1, r_D1 (larger of the two)",
+            "r [deg/s]",
+            &times,
+            &group_max(&["r_w1", "r_d1"]),
+            None,
+            overlay,
+            &[(deg_s, "threshold 0.1 deg/s (MODEL.md §9)".into())],
+            true,
+        ),
+        envelope_chart(
+            "env-r2",
+            "Manifold residuals r_W2, r_D2 (larger of the two)",
+            "r [deg/s²]",
+            &times,
+            &group_max(&["r_w2", "r_d2"]),
+            None,
+            overlay,
+            &[(deg_s2, "threshold 0.5 deg/s² (MODEL.md §9)".into())],
+            true,
+        ),
+    ];
+    // Positive values only on the log axes.
+    for c in v.iter_mut().skip(5) {
+        if let Some(series) = c.option["series"].as_array_mut() {
+            for s in series {
+                if let Some(d) = s["data"].as_array_mut() {
+                    for p in d {
+                        if p[1].as_f64().is_some_and(|y| y <= 0.0) {
+                            p[1] = Value::Null;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    v
+}
+
 const STYLE: &str = r#"
-body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222;background:#fff}
-h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.6em;border-bottom:1px solid #ccc}
-table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ddd;padding:2px 6px;text-align:right}
-th{background:#f3f3f3}td.s{text-align:left}
-.grid{display:flex;flex-wrap:wrap;gap:8px}
-svg.plot{border:1px solid #e4e4e4;background:#fcfcfc}
-.t{font-size:12px;text-anchor:middle;font-weight:600}.l{font-size:10px;fill:#444}
-.ax{stroke:#888;stroke-width:1}.bar{fill:#4a78c2}.line{fill:none;stroke:#4a78c2;stroke-width:1.5}
-.ref{stroke:#c77;stroke-dasharray:3 3}.pt{fill:none;stroke:#4a78c2;stroke-opacity:.6;stroke-width:4.5;stroke-linecap:round}.bad{fill:none;stroke:#d62728;stroke-width:5;stroke-linecap:round}
-.ok{color:#1a7f37}.fail{color:#c62828}code{font-size:12px}
+body{font:14px/1.45 system-ui,sans-serif;margin:1.5em auto;max-width:1240px;color:#222;background:#fff;padding:0 1em}
+h1{font-size:1.5em}h2{font-size:1.2em;margin-top:1.8em;border-bottom:1px solid #ccc}
+table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 6px;text-align:right;vertical-align:top}
+th{background:#f3f3f3}td.s,th.s{text-align:left}
+.grid{display:flex;flex-wrap:wrap;gap:10px}
+.chart{width:600px;height:380px;border:1px solid #e4e4e4;background:#fcfcfc}
+.headline{border:2px solid #ccc;border-radius:6px;padding:.6em 1em;background:#fafafa}
+.headline p{margin:.3em 0}.verdict{font-size:1.25em;font-weight:700}
+.ok{color:#1a7f37}.fail{color:#c62828}.note{color:#555;font-size:12px}code{font-size:12px}
+details{margin:.6em 0}summary{cursor:pointer;font-weight:600}
 "#;
 
+/// The page's script: renders every chart of `report-data` with ECharts and records the result
+/// on `<body>`.
 const SCRIPT: &str = r#"
 (function(){
-  var plots = document.querySelectorAll('svg.plot');
-  var ok = 0;
-  plots.forEach(function(svg){
-    var marks = svg.querySelectorAll('.mark');
-    var drawn = false;
-    marks.forEach(function(m){ var b = m.getBBox(); if (b.width > 0 || b.height > 0) { drawn = true; } });
-    if (drawn) { ok++; } else { svg.setAttribute('data-empty', 'true'); }
+  var data = JSON.parse(document.getElementById('report-data').textContent);
+  function fmt(v){ if (v === null || v === undefined) return '–'; var a = Math.abs(v);
+    return (a !== 0 && (a >= 1e5 || a < 1e-3)) ? v.toExponential(3) : String(+v.toPrecision(5)); }
+  function esc(s){ return String(s).replace(/&/g,'&amp;').replace(/</g,'&lt;'); }
+  function runTip(names){ return function(p){
+    var d = p.data;
+    if (p.seriesType === 'bar' && d) { return 'failed: ' + fmt(d[1]) + ' % of ' + d[2] + ' runs with ' + esc(names[0]) + ' near ' + fmt(d[0]); }
+    if (!d || d.length < 3) { return esc(p.seriesName) + (d ? ': ' + fmt(d[0]) + ', ' + fmt(d[1]) : ''); }
+    var i = d[2];
+    return 'run ' + i + ' (' + esc(p.seriesName) + ')<br>' + esc(names[0]) + ' = ' + fmt(d[0]) +
+      '<br>' + esc(names[1]) + ' = ' + fmt(d[1]) + '<br><code>' + esc(data.rerun) + ' --index ' + i + '</code>';
+  }; }
+  var total = 0, ok = 0;
+  data.charts.forEach(function(c){
+    var el = document.getElementById(c.id);
+    if (!el) { return; }
+    total++;
+    try {
+      var o = c.option;
+      if (c.kind === 'scatter') { o.tooltip.formatter = runTip(o._names || ['x', 'y']); }
+      var chart = echarts.init(el, null, {renderer: 'svg'});
+      chart.setOption(o);
+      var drawn = el.querySelectorAll('svg path, svg rect, svg polyline').length;
+      if (drawn > 0) { ok++; el.setAttribute('data-rendered', 'true'); } else { el.setAttribute('data-empty', 'true'); }
+    } catch (e) {
+      el.setAttribute('data-empty', 'true');
+      console.error('chart ' + c.id + ': ' + e);
+    }
   });
-  document.body.setAttribute('data-plots-total', String(plots.length));
+  var sections = Array.prototype.map.call(document.querySelectorAll('section[id]'), function(s){ return s.id; });
+  document.body.setAttribute('data-plots-total', String(total));
   document.body.setAttribute('data-plots-rendered', String(ok));
+  document.body.setAttribute('data-sections', sections.join(' '));
   var s = document.getElementById('render-status');
-  if (s) { s.textContent = ok + ' of ' + plots.length + ' plots rendered'; }
+  if (s) { s.textContent = ok + ' of ' + total + ' charts rendered'; }
 })();
 "#;
+
+/// A whole page: style, the plotting library, the body, the charts' data and the script.
+pub(crate) fn page(title: &str, body: &str, charts: Value, rerun: &str) -> String {
+    let data = json!({"charts": charts, "rerun": rerun});
+    let json = crate::plot::json_for_script(&data.to_string());
+    format!(
+        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8><title>{}</title><style>{STYLE}</style>{}</head><body>{body}<script type=\"application/json\" id=\"report-data\">{json}</script><script>{SCRIPT}</script></body></html>\n",
+        esc(title),
+        crate::plot::script_element()
+    )
+}
 
 fn stats_row(out: &mut String, name: &str, d: &Describe) {
     let _ = write!(
         out,
         "<tr><td class=s>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
-        esc(name),
+        esc(&label(name)),
         d.count,
         d.never,
         fmt_num(d.mean),
@@ -303,139 +710,397 @@ fn stats_row(out: &mut String, name: &str, d: &Describe) {
     );
 }
 
-/// Render the report.
-pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> String {
-    let mut h = String::with_capacity(1 << 20);
+const STATS_HEADER: &str = "<tr><th class=s>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th></tr>";
+
+/// A shell word: quoted when it holds anything but `[A-Za-z0-9/._-]`.
+fn shell_word(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '/' | '.' | '_' | '-'))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// The rerun command prefix for a directory: its absolute path, so the command works from any
+/// directory (and `campaign rerun DIR` checks the run against the journal).
+pub fn rerun_prefix(dir: &Path) -> String {
+    let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+    format!(
+        "flightbench campaign rerun {}",
+        shell_word(&abs.display().to_string())
+    )
+}
+
+/// The files kept in `mcap/` for run `index` (names, sorted).
+fn retained_files(dir: &Path, index: u64) -> Vec<String> {
+    let prefix = format!("{}.", run_stem(index));
+    let mut v: Vec<String> = std::fs::read_dir(dir.join(RETAINED_DIR))
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(&prefix) && !n.contains(".tmp-"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+fn headline(h: &mut String, spec: &CampaignSpec, s: &Summary, verdict: Option<&Verdict>) {
+    h.push_str("<section id=headline class=headline>");
+    match verdict {
+        Some(v) => {
+            let _ = write!(
+                h,
+                "<p class=\"verdict {}\" id=verdict>Verdict against the baseline: {}</p><p class=note>baseline <code>{}</code>{}</p>",
+                if v.regression { "fail" } else { "ok" },
+                if v.regression { "REGRESSION" } else { "no regression" },
+                esc(&v.baseline),
+                if v.regression {
+                    format!(" — {}", esc(&v.reasons.first().cloned().unwrap_or_default()))
+                } else {
+                    String::new()
+                }
+            );
+        }
+        None => h.push_str(
+            "<p class=verdict id=verdict>Verdict: no baseline given (run with <code>--baseline DIR</code> or <code>campaign report DIR --baseline DIR</code>)</p>",
+        ),
+    }
+    let d = &s.demonstrated;
+    let demonstrated = d.pass_rate_lower_bound >= d.target_pass_rate;
     let _ = write!(
         h,
-        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8><title>Campaign {}</title><style>{STYLE}</style></head><body>",
-        esc(&spec.name)
+        "<p id=pass-rate class={}><b>Pass rate {:.2} %</b> ({} of {} runs); at {:.0} % confidence at least <b>{:.2} %</b> of cases pass (Clopper–Pearson lower bound) — the target {:.1} % is {}.</p>",
+        if demonstrated { "ok" } else { "fail" },
+        s.pass_rate * 100.0,
+        s.passed,
+        s.runs,
+        d.confidence * 100.0,
+        d.pass_rate_lower_bound * 100.0,
+        d.target_pass_rate * 100.0,
+        if demonstrated { "demonstrated" } else { "not demonstrated" }
     );
     let _ = write!(
         h,
-        "<h1>Campaign {}</h1><p>{}</p><p>Base scenario <code>{}</code>, seed {}, spec hash <code>{}</code>.</p>",
+        "<p id=taxonomy-line>Failures: {}.</p>",
+        esc(&s.taxonomy.headline())
+    );
+    match s.sensitivity.first() {
+        Some(top) => {
+            let _ = write!(
+                h,
+                "<p id=top-parameter>Most influential parameter: <b>{}</b> ({} = {:.3}).</p>",
+                esc(&top.parameter),
+                esc(&top.measure),
+                top.value
+            );
+        }
+        None => h.push_str("<p id=top-parameter>No dispersed parameters.</p>"),
+    }
+    let _ = write!(
+        h,
+        "<p class=note>Campaign <b>{}</b>: {} — base scenario <code>{}</code>, seed {}, spec hash <code>{}</code>, {} of {} runs recorded. <span id=render-status>charts not rendered (script disabled)</span></p></section>",
         esc(&spec.name),
         esc(&spec.description),
         esc(&spec.scenario),
         spec.seed,
-        esc(&summary.spec_hash)
+        esc(&s.spec_hash),
+        s.runs,
+        s.runs_total
     );
-    let cls = if summary.failed == 0 { "ok" } else { "fail" };
+}
+
+fn taxonomy_section(h: &mut String, s: &Summary) {
+    let t = &s.taxonomy;
+    h.push_str("<section id=taxonomy><h2>Failure taxonomy</h2>");
     let _ = write!(
         h,
-        "<p class={cls}><b>{} of {} runs passed</b> ({:.2} %); completed {}, diverged {}, budget {}, invalid {}; {} of {} runs recorded.</p><p>{}</p><p id=render-status>plots not checked (script disabled)</p>",
-        summary.passed,
-        summary.runs,
-        summary.pass_rate * 100.0,
-        summary.completed,
-        summary.diverged,
-        summary.budget,
-        summary.invalid,
-        summary.runs,
-        summary.runs_total,
-        esc(&summary.demonstrated.statement)
+        "<p>{} runs flew; {:.2} % of them did not pass (the control law's failure rate).</p>",
+        t.flown,
+        t.control_law_failure_rate * 100.0
     );
-    if !summary.criteria.is_empty() {
-        h.push_str("<h2>Pass criteria</h2><table><tr><th>criterion</th><th>failed runs</th></tr>");
-        for c in &summary.criteria {
+    let table = |h: &mut String, title: &str, rows: &[super::taxonomy::ClassCount]| {
+        let _ = write!(
+            h,
+            "<table><tr><th class=s>{}</th><th>runs</th><th class=s>first runs</th></tr>",
+            esc(title)
+        );
+        if rows.is_empty() {
+            h.push_str("<tr><td class=s>none</td><td>0</td><td></td></tr>");
+        }
+        for c in rows {
             let _ = write!(
                 h,
-                "<tr><td class=s>{}</td><td>{}</td></tr>",
-                esc(&c.criterion),
-                c.failed_runs
+                "<tr><td class=s>{}</td><td>{}</td><td class=s>{}</td></tr>",
+                esc(&c.class),
+                c.runs,
+                c.example_runs
+                    .iter()
+                    .map(|i| i.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        h.push_str("</table>");
+    };
+    table(h, "diverged, by reason", &t.diverged);
+    if t.budget > 0 {
+        let _ = write!(h, "<p>{} runs were cut by the step budget.</p>", t.budget);
+    }
+    table(
+        h,
+        "pass criteria missed (completed runs), by criterion",
+        &t.criteria_missed,
+    );
+    h.push_str("<h3>Invalid draws (a property of the dispersion set)</h3>");
+    let _ = write!(h, "<p>{}.</p>", esc(&t.invalid.statement));
+    if !t.invalid.by_reason.is_empty() {
+        table(h, "invalid draws, by reason", &t.invalid.by_reason);
+    }
+    h.push_str("</section>");
+}
+
+fn verdict_section(h: &mut String, v: &Verdict) {
+    h.push_str("<section id=verdict-details><h2>Verdict against the baseline</h2>");
+    let _ = write!(
+        h,
+        "<p>Current <code>{}</code> against baseline <code>{}</code>. A run that diverged or was cut counts as the worst value of every metric; {}.</p>",
+        esc(&v.current),
+        esc(&v.baseline),
+        if v.paired {
+            "run i flies the same draws in both, so the median is judged by the paired Wilcoxon signed-rank test"
+        } else {
+            "the campaigns fly different draws, so the median is judged by the Mann–Whitney test"
+        }
+    );
+    if !v.reasons.is_empty() {
+        h.push_str("<ul>");
+        for r in &v.reasons {
+            let _ = write!(h, "<li class=fail>{}</li>", esc(r));
+        }
+        h.push_str("</ul>");
+    }
+    for n in &v.notes {
+        let _ = write!(h, "<p class=note>Note: {}</p>", esc(n));
+    }
+    let _ = write!(
+        h,
+        "<p>Failure rate {:.2} % → {:.2} % (allowed +{:.2} points).</p>",
+        v.failure_rate.baseline * 100.0,
+        v.failure_rate.current * 100.0,
+        v.failure_rate.allowed_increase * 100.0
+    );
+    h.push_str("<table><tr><th class=s>metric</th><th>p50 base</th><th>p50 now</th><th>p95 base</th><th>p95 now</th><th>max base</th><th>max now</th><th>worst runs</th><th>Wilcoxon p</th><th>Mann–Whitney p</th><th>KS D</th><th class=s>verdict</th></tr>");
+    let p = |t: Option<super::stats::TwoSample>| {
+        t.map_or("–".into(), |t| format!("{:.2e}", t.p_value))
+    };
+    for m in &v.metrics {
+        let _ = write!(
+            h,
+            "<tr><td class=s>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} → {}</td><td>{}</td><td>{}</td><td>{}</td><td class=\"s {}\">{}</td></tr>",
+            esc(&label(&m.metric)),
+            fmt_num(m.baseline.p50.or(Some(f64::INFINITY))),
+            fmt_num(m.current.p50.or(Some(f64::INFINITY))),
+            fmt_num(m.baseline.p95.or(Some(f64::INFINITY))),
+            fmt_num(m.current.p95.or(Some(f64::INFINITY))),
+            fmt_num(m.baseline.max.or(Some(f64::INFINITY))),
+            fmt_num(m.current.max.or(Some(f64::INFINITY))),
+            m.worst_runs_baseline,
+            m.worst_runs_current,
+            p(m.wilcoxon),
+            p(m.mann_whitney),
+            m.kolmogorov_smirnov.map_or("–".into(), |t| format!("{:.3}", t.statistic)),
+            if m.regressed { "fail" } else { "ok" },
+            if m.regressed { "regressed" } else { "ok" }
+        );
+    }
+    h.push_str("</table>");
+    if !v.spec_changes.is_empty() {
+        h.push_str("<h3>What changed in the spec</h3><table><tr><th class=s>field</th><th class=s>baseline</th><th class=s>current</th></tr>");
+        for c in &v.spec_changes {
+            let _ = write!(
+                h,
+                "<tr><td class=s><code>{}</code></td><td class=s>{}</td><td class=s>{}</td></tr>",
+                esc(&c.path),
+                esc(c.baseline.as_deref().unwrap_or("(absent)")),
+                esc(c.current.as_deref().unwrap_or("(absent)"))
             );
         }
         h.push_str("</table>");
     }
+    h.push_str("</section>");
+}
 
-    h.push_str("<h2>Key metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th></tr>");
+/// The metric a parameter's plot shows: the worst-run metric when failure ranks, else the key
+/// metric it correlates with most.
+fn plot_metric(spec: &CampaignSpec, inf: &Influence) -> Metric {
+    inf.measure
+        .strip_prefix("spearman:")
+        .and_then(Metric::parse)
+        .unwrap_or(spec.worst.metric)
+}
+
+/// Render the report. `dir` is the campaign directory (for the rerun command and the retained
+/// files); `traces` the trace store, if any.
+pub fn render(
+    dir: &Path,
+    spec: &CampaignSpec,
+    summary: &Summary,
+    records: &[RunRecord],
+    traces: Option<&TraceSet>,
+    verdict: Option<&Verdict>,
+) -> String {
+    let mut h = String::with_capacity(1 << 18);
+    let mut charts: Vec<Chart> = Vec::new();
+    let _ = write!(h, "<h1>Campaign {}</h1>", esc(&spec.name));
+    headline(&mut h, spec, summary, verdict);
+    taxonomy_section(&mut h, summary);
+    if let Some(v) = verdict {
+        verdict_section(&mut h, v);
+    }
+
+    // Sensitivity: the ranking, and the top few plotted.
+    h.push_str("<section id=sensitivity><h2>Sensitivity: which parameters drive failure and the key metrics</h2>");
+    if summary.sensitivity.is_empty() {
+        h.push_str("<p>No dispersed parameters.</p>");
+    } else {
+        h.push_str("<p>Every dispersed parameter, most influential first. KS D separates the parameter's values in failed runs from those in passing runs (1 = complete separation); AUC above ½ means large values fail; ρ is Spearman's rank correlation with each key metric (a run that did not complete at the metric's worst).</p>");
+        let _ = write!(
+            h,
+            "<table><tr><th>rank</th><th class=s>parameter</th><th class=s>measure</th><th>value</th><th>KS D</th><th>KS p</th><th>AUC</th>{}</tr>",
+            spec.report
+                .metrics
+                .iter()
+                .map(|m| format!("<th>ρ {}</th>", esc(&m.name())))
+                .collect::<String>()
+        );
+        for (rank, inf) in summary.sensitivity.iter().enumerate() {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td class=s>{}</td><td class=s>{}</td><td>{:.3}</td><td>{}</td><td>{}</td><td>{}</td>{}</tr>",
+                rank + 1,
+                esc(&inf.parameter),
+                esc(&inf.measure),
+                inf.value,
+                fmt_num(inf.ks_failure),
+                inf.ks_failure_p.map_or("–".into(), |p| format!("{p:.1e}")),
+                fmt_num(inf.auc_failure),
+                inf.spearman
+                    .iter()
+                    .map(|c| format!("<td>{:+.3}</td>", c.rho))
+                    .collect::<String>()
+            );
+        }
+        h.push_str("</table><div class=grid>");
+        let targets: Vec<String> = spec.dispersions.iter().map(|d| d.target.path()).collect();
+        for inf in summary.sensitivity.iter().take(TOP_PLOTS) {
+            let Some(k) = targets.iter().position(|t| *t == inf.parameter) else {
+                continue;
+            };
+            let c = sensitivity_chart(spec, records, k, inf, &plot_metric(spec, inf));
+            let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
+            charts.push(c);
+        }
+        h.push_str("</div>");
+    }
+    h.push_str("</section>");
+
+    h.push_str(
+        "<section id=distributions><h2>Distributions of the key metrics</h2><div class=grid>",
+    );
+    for (n, m) in spec.report.metrics.iter().enumerate() {
+        let c = cdf_chart(spec, records, m, n);
+        let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
+        charts.push(c);
+    }
+    h.push_str("</div></section>");
+
+    let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
+    h.push_str("<section id=time-histories><h2>Time histories of every run</h2>");
+    match traces {
+        Some(t) if !t.runs.is_empty() => {
+            let overlay: Vec<(u64, bool)> = summary
+                .worst_flown
+                .iter()
+                .take(OVERLAID_RUNS)
+                .map(|w| (w.index, w.passed))
+                .collect();
+            let flew = records.iter().filter(|r| r.metrics.is_some()).count();
+            let _ = write!(
+                h,
+                "<p>Percentile envelopes over the {} traced runs (of {flew} that flew), decimated to {} instants over {} s ({}); the {} worst runs overlaid (red: failed).</p><div class=grid>",
+                t.runs.len(),
+                t.header.points,
+                t.header.duration_s,
+                "α, β, ps sampled; deflections and residuals as the peak between instants",
+                overlay.len()
+            );
+            for c in envelope_charts(t, &overlay) {
+                let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
+                charts.push(c);
+            }
+            h.push_str("</div>");
+        }
+        _ => h.push_str("<p>No trace store (<code>traces.bin</code>) in this directory: it was written by an older version.</p>"),
+    }
+    h.push_str("</section>");
+
+    // Worst runs that flew: the retained runs.
+    let rerun = rerun_prefix(dir);
+    let _ = write!(
+        h,
+        "<section id=worst-runs><h2>Worst runs that flew (by {})</h2><p>The runs listed are the runs retained in <code>mcap/</code>. Rerun one from any directory with the command shown; <code>campaign rerun DIR</code> checks that it reproduces its journalled record bit for bit.</p><table><tr><th>index</th><th>value</th><th class=s>status</th><th class=s>reason / failed criteria</th><th class=s>dispersed values</th><th class=s>retained files</th><th class=s>rerun</th></tr>",
+        esc(&summary.worst_flown.first().map_or(summary.worst_metric.clone(), |w| w.metric.clone()))
+    );
+    for w in &summary.worst_flown {
+        let files = retained_files(dir, w.index);
+        let links = if files.is_empty() {
+            "–".to_string()
+        } else {
+            files
+                .iter()
+                .map(|f| format!("<a href=\"{RETAINED_DIR}/{0}\">{0}</a>", esc(f)))
+                .collect::<Vec<_>>()
+                .join("<br>")
+        };
+        let values = w
+            .values
+            .iter()
+            .map(|(t, v)| format!("{} = {}", esc(t), fmt_num(Some(*v))))
+            .collect::<Vec<_>>()
+            .join("<br>");
+        let cls = if by_index.get(&w.index).is_some_and(|r| r.passed) {
+            ""
+        } else {
+            " class=fail"
+        };
+        let _ = write!(
+            h,
+            "<tr{cls}><td>{}</td><td>{}</td><td class=s>{}</td><td class=s>{}</td><td class=s><details><summary>{} values</summary>{values}</details></td><td class=s>{links}</td><td class=s><code>{} --index {}</code></td></tr>",
+            w.index,
+            fmt_num(w.value),
+            esc(&w.status),
+            esc(&w.reason),
+            w.values.len(),
+            esc(&rerun),
+            w.index
+        );
+    }
+    h.push_str("</table></section>");
+
+    h.push_str("<section id=statistics><h2>Key metrics (completed runs)</h2><table>");
+    h.push_str(STATS_HEADER);
     for m in &spec.report.metrics {
         if let Some(d) = summary.metrics.get(&m.name()) {
             stats_row(&mut h, &m.name(), d);
         }
     }
     h.push_str("</table>");
-
-    let completed: Vec<&RunRecord> = records
-        .iter()
-        .filter(|r| r.status == RunStatus::Completed)
-        .collect();
-    let values = |m: &Metric| -> (Vec<f64>, usize) {
-        let mut v = Vec::new();
-        let mut never = 0;
-        for r in &completed {
-            match r.metric(m) {
-                Some(x) if x.is_finite() => v.push(x),
-                _ => never += 1,
-            }
-        }
-        (v, never)
-    };
-    h.push_str("<h2>Distributions</h2><div class=grid>");
-    for m in &spec.report.metrics {
-        let (v, never) = values(m);
-        histogram(&mut h, &m.name(), &v, never);
-        cdf(&mut h, &m.name(), &v);
-    }
-    h.push_str("</div>");
-
-    if !spec.dispersions.is_empty() {
-        let passing: Vec<&RunRecord> = records.iter().filter(|r| r.passed).collect();
-        let failing: Vec<&RunRecord> = records.iter().filter(|r| !r.passed).collect();
-        let mut shown = thin(&passing, MAX_SCATTER_POINTS);
-        let shown_failing = thin(&failing, MAX_SCATTER_POINTS);
-        let _ = write!(
-            h,
-            "<h2>Metrics against dispersions</h2><p>{} of {} passing runs and {} of {} failed runs \
-             shown (evenly thinned by index beyond {MAX_SCATTER_POINTS} each); failed runs in red.</p>",
-            shown.len(),
-            passing.len(),
-            shown_failing.len(),
-            failing.len()
-        );
-        shown.extend(shown_failing);
-        for m in &spec.report.metrics {
-            let _ = write!(h, "<h3>{}</h3><div class=grid>", esc(&m.name()));
-            for (k, d) in spec.dispersions.iter().enumerate() {
-                let pts: Vec<(f64, f64, bool)> = shown
-                    .iter()
-                    .filter_map(|r| {
-                        let x = r.values.get(k).map(|(_, v)| *v)?;
-                        let y = r.metric(m)?;
-                        Some((x, y, r.passed))
-                    })
-                    .collect();
-                scatter(&mut h, &d.target.path(), &m.name(), &pts);
-            }
-            h.push_str("</div>");
-        }
-    }
-
-    let _ = write!(
-        h,
-        "<h2>Worst runs by {}</h2><table><tr><th>index</th><th>value</th><th>status</th><th>passed</th><th>reason / failed criteria</th><th>rerun</th></tr>",
-        esc(&summary.worst_metric)
-    );
-    for w in &summary.worst {
-        let why = if w.reason.is_empty() {
-            w.failed_criteria.join("; ")
-        } else {
-            w.reason.clone()
-        };
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td class=s>{}</td><td>{}</td><td class=s>{}</td><td class=s><code>{}</code></td></tr>",
-            w.index,
-            fmt_num(w.value),
-            esc(&w.status),
-            w.passed,
-            esc(&why),
-            esc(&w.rerun)
-        );
-    }
-    h.push_str("</table>");
-
-    h.push_str("<h2>Actuator saturation (completed runs)</h2><table><tr><th>actuator</th><th>runs at magnitude limit</th><th>runs at rate limit</th><th>mean magnitude fraction</th><th>mean rate fraction</th><th>p95 longest episode [s]</th><th>max longest episode [s]</th><th>max episodes</th></tr>");
+    h.push_str("<h2>Actuator saturation (completed runs)</h2><table><tr><th class=s>actuator</th><th>runs at magnitude limit</th><th>runs at rate limit</th><th>mean magnitude fraction</th><th>mean rate fraction</th><th>p95 longest episode [s]</th><th>max longest episode [s]</th><th>max episodes</th></tr>");
     for (name, s) in &summary.saturation {
         let _ = write!(
             h,
@@ -450,28 +1115,65 @@ pub fn render(spec: &CampaignSpec, summary: &Summary, records: &[RunRecord]) -> 
             s.max_sat_episodes
         );
     }
-    h.push_str("</table>");
-    h.push_str("<h2>All metrics (completed runs)</h2><table><tr><th>metric</th><th>n</th><th>never</th><th>mean</th><th>std</th><th>min</th><th>p5</th><th>p50</th><th>p95</th><th>p99</th><th>max</th></tr>");
+    h.push_str("</table><details><summary>All metrics (completed runs)</summary><table>");
+    h.push_str(STATS_HEADER);
     for m in Metric::all() {
         if let Some(d) = summary.metrics.get(&m.name()) {
             stats_row(&mut h, &m.name(), d);
         }
     }
-    h.push_str("</table>");
-    let _ = writeln!(h, "<script>{SCRIPT}</script></body></html>");
-    h
+    h.push_str("</table></details></section>");
+    let charts: Vec<Value> = charts
+        .into_iter()
+        .map(|c| json!({"id": c.id, "kind": c.kind, "option": c.option}))
+        .collect();
+    page(
+        &format!("Campaign {}", spec.name),
+        &h,
+        Value::Array(charts),
+        &rerun,
+    )
+}
+
+/// Write `report.html` into the campaign directory `dir` (reading its trace store), and the
+/// verdict as `verdict.json` when there is one.
+pub fn write_report(
+    dir: &Path,
+    spec: &CampaignSpec,
+    summary: &Summary,
+    records: &[RunRecord],
+    verdict: Option<&Verdict>,
+) -> Result<(), CampaignError> {
+    let mut traces = TraceSet::read(dir)?;
+    if let Some(t) = &mut traces {
+        t.retain(&records.iter().map(|r| r.index).collect());
+    }
+    let html = render(dir, spec, summary, records, traces.as_ref(), verdict);
+    if let Some(v) = verdict {
+        write_atomic(&dir.join(VERDICT), v.to_json().as_bytes())?;
+    }
+    write_atomic(&dir.join(REPORT), html.as_bytes())
+}
+
+/// `campaign report DIR [--baseline BASE]`: the report of a campaign directory written again
+/// (validated, summary recomputed), with the verdict against `baseline` when given.
+pub fn regenerate(
+    dir: &Path,
+    baseline: Option<&Path>,
+) -> Result<(Summary, Option<Verdict>), CampaignError> {
+    let verdict = baseline
+        .map(|b| super::compare::compare(dir, b))
+        .transpose()?;
+    let d = CampaignDir::open(dir)?;
+    let m = &d.manifest;
+    let summary = Summary::compute(&m.spec, &m.spec_hash, &m.spec_source, &d.records);
+    write_report(dir, &m.spec, &summary, &d.records, verdict.as_ref())?;
+    Ok((summary, verdict))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn dots(svg: &str, class: &str) -> usize {
-        let open = format!(r#"<path class="mark {class}" d=""#);
-        svg.split(&open).nth(1).map_or(0, |rest| {
-            rest.split('"').next().unwrap_or("").matches("h.01").count()
-        })
-    }
 
     #[test]
     fn thinning_keeps_the_first_item_and_respects_the_cap() {
@@ -491,38 +1193,22 @@ mod tests {
     }
 
     #[test]
-    fn scatter_draws_one_dot_per_finite_run_in_its_class() {
-        let mut pts: Vec<(f64, f64, bool)> = (0..50)
-            .map(|i| (i as f64, (i * i) as f64, i % 5 != 0))
-            .collect();
-        pts.push((f64::NAN, 1.0, true));
-        pts.push((1.0, f64::INFINITY, false));
-        let mut svg = String::new();
-        scatter(&mut svg, "x", "y", &pts);
-        assert_eq!(dots(&svg, "pt"), 40);
-        assert_eq!(dots(&svg, "bad"), 10);
-        assert!(svg.starts_with("<svg") && svg.ends_with("</svg>"));
-        // Every dot lies inside the plot area.
-        let d = svg
-            .split(r#" d=""#)
-            .nth(1)
-            .unwrap()
-            .split('"')
-            .next()
-            .unwrap();
-        for seg in d.split('M').filter(|s| !s.is_empty()) {
-            let xy: Vec<f64> = seg
-                .trim_end_matches("h.01")
-                .split(' ')
-                .map(|v| v.parse().unwrap())
-                .collect();
-            assert!(
-                (ML..=W - MR).contains(&xy[0]) && (MT..=H - MB).contains(&xy[1]),
-                "{seg}"
-            );
-        }
-        let mut none = String::new();
-        scatter(&mut none, "x", "y", &[(f64::NAN, 0.0, true)]);
-        assert!(none.contains("no finite values"));
+    fn units_labels_skew_and_shell_words() {
+        assert_eq!(label("rmse_deg"), "rmse_deg [deg]");
+        assert_eq!(label("manifold_time_w2_s"), "manifold_time_w2_s [s]");
+        assert_eq!(
+            label("actuators.dyl.longest_sat_s"),
+            "actuators.dyl.longest_sat_s [s]"
+        );
+        assert_eq!(label("ec_j"), "ec_j [J]");
+        let flat: Vec<f64> = (1..=100).map(|i| 1.0 + i as f64 / 100.0).collect();
+        assert!(!skewed(&flat));
+        let mut tail = flat.clone();
+        tail.push(500.0);
+        assert!(skewed(&tail));
+        assert_eq!(shell_word("/a/b-c_d.e"), "/a/b-c_d.e");
+        assert_eq!(shell_word("/a b/it's"), "'/a b/it'\\''s'");
+        assert_eq!(num(1.234_567_89), json!(1.2346));
+        assert_eq!(num(f64::INFINITY), Value::Null);
     }
 }

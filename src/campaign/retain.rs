@@ -15,7 +15,7 @@
 //! is written under a temporary name and renamed when complete.
 
 use super::output::{write_atomic, RETAINED_DIR};
-use super::record::{dispersed, run_one, RunRecord};
+use super::record::{dispersed, run_one, run_one_traced, LimitedSink, RunRecord};
 use super::spec::Campaign;
 use super::{io_err, CampaignError};
 use crate::sim::runner::{RunResult, Sink};
@@ -231,12 +231,14 @@ impl Retainer for McapRetainer {
 
 /// Fly run `index` with the retainer attached and write its files into `dir`. Returns the
 /// record (to compare with a recorded one) and the paths written. A run whose scenario is
-/// invalid has no frames: only a note with the reason is kept.
+/// invalid has no frames: only a note with the reason is kept. `trace`, if given, observes the
+/// run too.
 pub fn record_run(
     campaign: &Campaign,
     index: u64,
     dir: &Path,
     retainer: &dyn Retainer,
+    trace: Option<&mut dyn LimitedSink>,
 ) -> Result<(RunRecord, Vec<PathBuf>), CampaignError> {
     std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     let (values, scenario) = dispersed(campaign, index);
@@ -256,7 +258,7 @@ pub fn record_run(
         }
     };
     let mut retained = retainer.start(dir, campaign, index, &scenario, &values)?;
-    let (record, result) = run_one(campaign, index, &mut [retained.sink()]);
+    let (record, result) = run_one_traced(campaign, index, &mut [retained.sink()], trace);
     let paths = match result {
         Some(result) => retained.finish(&record, &result)?,
         None => {
@@ -323,7 +325,7 @@ pub fn retain_runs(
             if stop.is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed)) {
                 return Ok(Vec::new());
             }
-            let (rec, paths) = record_run(campaign, i, &dir, retainer)?;
+            let (rec, paths) = record_run(campaign, i, &dir, retainer, None)?;
             if let Some(prev) = recorded.iter().find(|r| r.index == i) {
                 if prev.metrics != rec.metrics || prev.status != rec.status {
                     return Err(CampaignError::NotReproducible { index: i });

@@ -1,16 +1,17 @@
 //! The parallel campaign runner: one simulation per core (rayon), results streamed to the
 //! journal as they finish, resume of an interrupted campaign, extension N → M, shards.
 
-use super::directory::{repair_torn_tail, CampaignDir};
+use super::directory::{read_journal, repair_torn_tail, CampaignDir};
 use super::lock::DirLock;
 use super::output::{
-    self, peak_rss_mb, read_journal, write_atomic, write_atomic_with, Journal, Manifest, Shard,
-    Timing, REPORT, RUNS_CSV, SUMMARY,
+    self, peak_rss_mb, write_atomic, write_atomic_with, Journal, Manifest, Shard, Timing, RUNS_CSV,
+    SUMMARY,
 };
-use super::record::{csv_header, csv_row, run_one, RunRecord};
+use super::record::{csv_header, csv_row, run_one_traced, LimitedSink, RunRecord};
 use super::retain::Retainer;
 use super::spec::{Campaign, Retention};
 use super::summary::{select_retained, Summary};
+use super::traces::{TraceHeader, TraceRecorder, TraceWriter};
 use super::{io_err, CampaignError};
 use crate::signals::Interrupt;
 use std::path::{Path, PathBuf};
@@ -32,6 +33,8 @@ pub struct RunOptions {
     /// A stop request (SIGINT/SIGTERM in the CLI): no new runs are started, the runs in
     /// flight are journalled, the manifest says `interrupted`.
     pub interrupt: Option<Interrupt>,
+    /// Record no trace store (`traces.bin`) — for measuring what it costs.
+    pub skip_traces: bool,
 }
 
 /// Where a campaign stands: runs recorded (including those of earlier invocations), and how
@@ -107,7 +110,8 @@ pub fn new_manifest(campaign: &Campaign, shard: Shard) -> Manifest {
     }
 }
 
-/// Write `runs.csv`, `summary.json` and `report.html` for the records (sorted by index).
+/// Write `runs.csv` and `summary.json` for the records (sorted by index); the report follows
+/// retention ([`super::report::write_report`]), so that it links the retained files.
 pub fn write_tables(
     campaign_spec: &super::spec::CampaignSpec,
     hash: &str,
@@ -125,8 +129,6 @@ pub fn write_tables(
     })?;
     let summary = Summary::compute(campaign_spec, hash, spec_source, records);
     write_atomic(&dir.join(SUMMARY), summary.to_json().as_bytes())?;
-    let html = super::report::render(campaign_spec, &summary, records);
-    write_atomic(&dir.join(REPORT), html.as_bytes())?;
     Ok(summary)
 }
 
@@ -239,6 +241,13 @@ pub fn run_campaign(
     let retain_all = campaign.spec.retention == Retention::All;
     let retained_dir = out.join(output::RETAINED_DIR);
     let mut journal = Journal::open(out)?;
+    let duration_s = campaign.base.spec.duration_s;
+    let mut traces = match opts.skip_traces {
+        true => None,
+        false => Some(TraceWriter::open(out, &TraceHeader::new(duration_s))?),
+    };
+    let skip_traces = opts.skip_traces;
+    let mag_limits = campaign.base.airframe.act_mag_limit;
     progress.start(total, tally);
     let start = Instant::now();
     let cancel = AtomicBool::new(false);
@@ -248,7 +257,8 @@ pub fn run_campaign(
     let mut sim_wall_s = 0.0;
     let mut first_error: Option<CampaignError> = None;
     std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::channel::<Result<RunRecord, CampaignError>>();
+        type Traced = (RunRecord, Option<Vec<f32>>);
+        let (tx, rx) = std::sync::mpsc::channel::<Result<Traced, CampaignError>>();
         for _ in 0..workers {
             let tx = tx.clone();
             let (cancel, interrupt, next, done, retained_dir) =
@@ -268,11 +278,15 @@ pub fn run_campaign(
                 if done.contains(&i) {
                     continue;
                 }
+                let mut trace = (!skip_traces).then(|| TraceRecorder::new(duration_s, mag_limits));
+                let sink = trace.as_mut().map(|t| t as &mut dyn LimitedSink);
                 let rec = if retain_all {
-                    super::retain::record_run(campaign, i, retained_dir, retainer).map(|(r, _)| r)
+                    super::retain::record_run(campaign, i, retained_dir, retainer, sink)
+                        .map(|(r, _)| r)
                 } else {
-                    Ok(run_one(campaign, i, &mut []).0)
+                    Ok(run_one_traced(campaign, i, &mut [], sink).0)
                 };
+                let rec = rec.map(|r| (r, trace.map(TraceRecorder::into_values)));
                 if tx.send(rec).is_err() {
                     return;
                 }
@@ -281,11 +295,17 @@ pub fn run_campaign(
         drop(tx);
         for msg in rx {
             match msg {
-                Ok(rec) => {
+                Ok((rec, trace)) => {
                     if first_error.is_some() {
                         continue;
                     }
-                    if let Err(e) = journal.append(&rec) {
+                    // The trace goes first: a run journalled is a run traced (a run traced
+                    // but not journalled is flown again and its duplicate trace ignored).
+                    let traced = match (&mut traces, &trace, rec.metrics) {
+                        (Some(w), Some(t), Some(_)) => w.append(rec.index, t),
+                        _ => Ok(()),
+                    };
+                    if let Err(e) = traced.and_then(|()| journal.append(&rec)) {
                         first_error = Some(e);
                         cancel.store(true, Ordering::Relaxed);
                         continue;
@@ -308,6 +328,9 @@ pub fn run_campaign(
         }
     });
     journal.sync()?;
+    if let Some(mut t) = traces {
+        t.sync()?;
+    }
     if let Some(e) = first_error {
         return Err(e);
     }
@@ -345,6 +368,9 @@ pub fn run_campaign(
     } else {
         Vec::new()
     };
+    let report_start = Instant::now();
+    super::report::write_report(out, &campaign.spec, &summary, &records, None)?;
+    let tables_wall_s = tables_wall_s + report_start.elapsed().as_secs_f64();
     let timing = Timing {
         runs_executed: executed,
         threads: workers,
@@ -357,7 +383,7 @@ pub fn run_campaign(
         sim_wall_s,
         peak_rss_mb: peak_rss_mb(),
         tables_wall_s,
-        retain_wall_s: retain_start.elapsed().as_secs_f64(),
+        retain_wall_s: report_start.duration_since(retain_start).as_secs_f64(),
     };
     let interrupted = interrupt.signal();
     manifest.state = match (interrupted, complete) {

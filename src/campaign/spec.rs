@@ -565,53 +565,24 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
 }
 
 impl Campaign {
-    /// The campaign recorded in an output directory's manifest (for rerun, merge and resume
-    /// from a directory): the effective spec and the resolved base scenario, checked against
-    /// the recorded hash.
-    pub fn from_manifest(m: &super::output::Manifest, dir: &Path) -> Result<Self, CampaignError> {
-        let file = dir.join(super::output::MANIFEST).display().to_string();
-        let mut base =
-            Scenario::from_toml_str(&format!("{file} (base scenario)"), &m.base_scenario_toml)?;
-        if !m.base_scenario_source.is_empty() {
-            // Messages of a rebuilt run (e.g. an invalid dispersed scenario) name the scenario
-            // as the original run did, so records compare equal.
-            base.source = m.base_scenario_source.clone();
-        }
-        let sampler = validate(&file, &m.spec, &base)?;
-        let hash = spec_hash(&m.spec, &base);
-        if hash != m.spec_hash {
-            return Err(CampaignError::HashMismatch {
-                dir: dir.display().to_string(),
-                expected: m.spec_hash.clone(),
-                found: hash,
-            });
-        }
+    /// A campaign from an effective spec and its resolved base scenario (as a campaign
+    /// directory's manifest records them): validated as a spec file is, and hashed.
+    pub fn from_parts(
+        file: &str,
+        spec: CampaignSpec,
+        spec_toml: String,
+        source: String,
+        base: Scenario,
+    ) -> Result<Self, CampaignError> {
+        let sampler = validate(file, &spec, &base)?;
+        let hash = spec_hash(&spec, &base);
         Ok(Self {
-            spec: m.spec.clone(),
-            spec_toml: m.spec_toml.clone(),
-            source: m.spec_source.clone(),
+            spec,
+            spec_toml,
+            source,
             base,
             sampler,
             hash,
         })
-    }
-
-    /// Load a campaign named on the command line: `default`, a spec file, or a campaign
-    /// output directory (its manifest).
-    pub fn open(what: &str) -> Result<Self, CampaignError> {
-        if what == "default" {
-            return Self::default_nightly();
-        }
-        let p = Path::new(what);
-        if !p.exists() {
-            if let Some(c) = Self::builtin(what) {
-                return c;
-            }
-        }
-        if p.is_dir() {
-            let m = super::output::Manifest::open(p)?;
-            return Self::from_manifest(&m, p);
-        }
-        Self::load(Some(p))
     }
 }

@@ -1,5 +1,6 @@
 //! Statistics for campaigns: the normal distribution (for sampling and tests), sample
-//! percentiles, two-sample tests (Mann–Whitney U, Kolmogorov–Smirnov) and order-statistics
+//! percentiles, two-sample tests (Mann–Whitney U, Kolmogorov–Smirnov), the paired Wilcoxon
+//! signed-rank test, rank correlation (Spearman), AUC and order-statistics
 //! (binomial) bounds on a pass rate.
 //!
 //! Everything is deterministic: sums run in the order of the input slice, and callers pass
@@ -158,6 +159,111 @@ pub struct TwoSample {
     pub p_value: f64,
 }
 
+/// Ranks (1-based) of `v` with ties given their average rank, and the tie term `Σ(t³ − t)`
+/// over the groups of `t` tied values. Ordered by `total_cmp`, so +∞ ranks above every finite
+/// value (and several +∞ tie).
+pub fn average_ranks(v: &[f64]) -> (Vec<f64>, f64) {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&i, &j| v[i].total_cmp(&v[j]).then(i.cmp(&j)));
+    let mut ranks = vec![0.0; v.len()];
+    let mut tie_term = 0.0;
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+            j += 1;
+        }
+        let t = (j - i + 1) as f64;
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        for &k in &order[i..=j] {
+            ranks[k] = rank;
+        }
+        tie_term += t * t * t - t;
+        i = j + 1;
+    }
+    (ranks, tie_term)
+}
+
+/// Pearson correlation of two equally long samples (`None` below two pairs or when either is
+/// constant).
+fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
+    let n = x.len();
+    if n < 2 || y.len() != n {
+        return None;
+    }
+    let mx = x.iter().sum::<f64>() / n as f64;
+    let my = y.iter().sum::<f64>() / n as f64;
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+}
+
+/// Spearman's rank correlation ρ: the Pearson correlation of the average ranks, so ties
+/// (and +∞ for "never") are handled and any monotone relation gives |ρ| = 1.
+pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
+    if x.len() != y.len() {
+        return None;
+    }
+    pearson(&average_ranks(x).0, &average_ranks(y).0)
+}
+
+/// Area under the ROC curve of `positive` against `negative`: the probability that a value
+/// drawn from `positive` exceeds one from `negative` (ties count ½), `U/(n1 n2)` of the
+/// Mann–Whitney test. 0.5 = no separation, 0 or 1 = complete separation.
+pub fn auc(positive: &[f64], negative: &[f64]) -> Option<f64> {
+    let u = mann_whitney(positive, negative)?.statistic;
+    Some(u / (positive.len() as f64 * negative.len() as f64))
+}
+
+/// Wilcoxon signed-rank test (two-sided) on paired differences `d` (current − baseline, run by
+/// run): zero differences are dropped (Wilcoxon's convention), |d| ranked with average ranks,
+/// `W+ = Σ ranks of positive d`, normal approximation with tie and continuity correction:
+/// `z = (|W+ − n(n+1)/4| − ½)/σ`, `σ² = n(n+1)(2n+1)/24 − Σ(t³ − t)/48`. A NaN difference (both
+/// values worst, e.g. both runs diverged) counts as zero. The statistic is `W+`.
+pub fn wilcoxon_signed_rank(d: &[f64]) -> Option<TwoSample> {
+    let nz: Vec<f64> = d
+        .iter()
+        .copied()
+        .filter(|x| *x != 0.0 && !x.is_nan())
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    let n = nz.len();
+    if n == 0 {
+        return Some(TwoSample {
+            statistic: 0.0,
+            p_value: 1.0,
+        });
+    }
+    let abs: Vec<f64> = nz.iter().map(|x| x.abs()).collect();
+    let (ranks, tie_term) = average_ranks(&abs);
+    let w_plus: f64 = nz
+        .iter()
+        .zip(&ranks)
+        .filter(|(x, _)| **x > 0.0)
+        .map(|(_, r)| r)
+        .sum();
+    let nf = n as f64;
+    let mean = nf * (nf + 1.0) / 4.0;
+    let var = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - tie_term / 48.0;
+    if var <= 0.0 {
+        return Some(TwoSample {
+            statistic: w_plus,
+            p_value: 1.0,
+        });
+    }
+    let z = ((w_plus - mean).abs() - 0.5).max(0.0) / var.sqrt();
+    Some(TwoSample {
+        statistic: w_plus,
+        p_value: (2.0 * normal_sf(z)).min(1.0),
+    })
+}
+
 /// Mann–Whitney U test (two-sided), normal approximation with tie correction and continuity
 /// correction: `U1 = R1 − n1(n1+1)/2`, `z = (|U1 − n1 n2/2| − ½)/σ`,
 /// `σ² = n1 n2/12 · ((n+1) − Σ(t³ − t)/(n(n−1)))`. Suited to the campaign sizes (n ≥ 20).
@@ -166,31 +272,10 @@ pub fn mann_whitney(a: &[f64], b: &[f64]) -> Option<TwoSample> {
     if n1 == 0 || n2 == 0 {
         return None;
     }
-    let mut all: Vec<(f64, bool)> = a
-        .iter()
-        .map(|&v| (v, true))
-        .chain(b.iter().map(|&v| (v, false)))
-        .collect();
-    all.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let all: Vec<f64> = a.iter().chain(b.iter()).copied().collect();
     let n = all.len();
-    let mut r1 = 0.0;
-    let mut tie_term = 0.0;
-    let mut i = 0;
-    while i < n {
-        let mut j = i;
-        while j + 1 < n && all[j + 1].0 == all[i].0 {
-            j += 1;
-        }
-        let t = (j - i + 1) as f64;
-        let rank = (i + j) as f64 / 2.0 + 1.0;
-        for item in &all[i..=j] {
-            if item.1 {
-                r1 += rank;
-            }
-        }
-        tie_term += t * t * t - t;
-        i = j + 1;
-    }
+    let (ranks, tie_term) = average_ranks(&all);
+    let r1: f64 = ranks[..n1].iter().sum();
     let (n1f, n2f, nf) = (n1 as f64, n2 as f64, n as f64);
     let u1 = r1 - n1f * (n1f + 1.0) / 2.0;
     let mean = n1f * n2f / 2.0;
@@ -369,5 +454,49 @@ mod tests {
         assert!((r.p_value - 2.0 * normal_sf(z)).abs() < 1e-15);
         let same = mann_whitney(&[1.0, 2.0, 3.0], &[1.0, 2.0, 3.0]).unwrap();
         assert_eq!(same.p_value, 1.0);
+    }
+
+    #[test]
+    fn ranks_average_ties_and_put_infinity_on_top() {
+        let (r, t) = average_ranks(&[3.0, f64::INFINITY, 1.0, 3.0, f64::INFINITY]);
+        assert_eq!(r, vec![2.5, 4.5, 1.0, 2.5, 4.5]);
+        assert_eq!(t, 12.0);
+    }
+
+    #[test]
+    fn spearman_is_one_for_any_monotone_relation_and_near_zero_for_none() {
+        let x: Vec<f64> = (0..50).map(|i| i as f64).collect();
+        let y: Vec<f64> = x.iter().map(|v| (v / 7.0).exp()).collect();
+        assert_eq!(spearman(&x, &y), Some(1.0));
+        let down: Vec<f64> = x.iter().map(|v| -v * v).collect();
+        assert!((spearman(&x, &down).unwrap() + 1.0).abs() < 1e-12);
+        // A permutation with little trend, (7 i mod 50): rho = 1/17 (computed by hand).
+        let perm: Vec<f64> = (0..50).map(|i| ((7 * i) % 50) as f64).collect();
+        assert!((spearman(&x, &perm).unwrap() - 1.0 / 17.0).abs() < 1e-12);
+        assert_eq!(spearman(&x, &vec![1.0; 50]), None);
+    }
+
+    #[test]
+    fn auc_measures_separation() {
+        assert_eq!(auc(&[4.0, 5.0], &[1.0, 2.0, 3.0]), Some(1.0));
+        assert_eq!(auc(&[1.0, 2.0], &[3.0, 4.0]), Some(0.0));
+        assert_eq!(auc(&[1.0, 2.0], &[1.0, 2.0]), Some(0.5));
+    }
+
+    #[test]
+    fn wilcoxon_matches_hand_computation() {
+        // d = 1..10 all positive: W+ = 55, mean 27.5, var = 10·11·21/24 = 96.25.
+        let d: Vec<f64> = (1..=10).map(|i| i as f64).collect();
+        let r = wilcoxon_signed_rank(&d).unwrap();
+        assert_eq!(r.statistic, 55.0);
+        let z = (27.5 - 0.5) / 96.25f64.sqrt();
+        assert!((r.p_value - 2.0 * normal_sf(z)).abs() < 1e-15);
+        // Symmetric differences: no evidence.
+        let s = wilcoxon_signed_rank(&[1.0, -1.0, 2.0, -2.0, 0.0]).unwrap();
+        assert_eq!(s.p_value, 1.0);
+        // A run that diverged only in the current campaign ranks as the largest worsening.
+        let mut d = vec![0.1; 30];
+        d.push(f64::INFINITY);
+        assert!(wilcoxon_signed_rank(&d).unwrap().p_value < 1e-5);
     }
 }

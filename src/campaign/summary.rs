@@ -1,13 +1,16 @@
-//! `summary.json`: counts, pass rate with its order-statistics bound, statistics per metric,
-//! saturation statistics per actuator and the worst runs with their rerun commands.
+//! `summary.json`: counts, pass rate with its order-statistics bound, the failure taxonomy,
+//! the sensitivity ranking, statistics per metric, saturation statistics per actuator and the
+//! worst runs with their dispersed values and rerun commands.
 //!
 //! A summary is a pure function of the run records sorted by index and the spec, so one
 //! campaign run on one thread, on many, or as merged shards gives the same bytes.
 
 use super::metric::{Better, Metric};
 use super::record::{RunRecord, RunStatus};
+use super::sensitivity::Influence;
 use super::spec::{CampaignSpec, Retention};
 use super::stats::{demonstrated_pass_rate, runs_needed, Describe};
+use super::taxonomy::Taxonomy;
 use crate::model::airframe::{ACTUATOR_NAMES, N_ACT};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -32,6 +35,29 @@ pub fn rank_worst(records: &[RunRecord], metric: &Metric) -> Vec<u64> {
             .then_with(|| a.2.cmp(&b.2))
     });
     v.into_iter().map(|(_, _, i)| i).collect()
+}
+
+/// The worst runs that flew, worst first, as the report lists them with their retained files:
+/// with a `worst-k` policy exactly the retained runs (by the retention metric); with `failed`
+/// the worst failed runs, with `all` or `none` the worst runs (by the worst-run metric), at
+/// most `worst.count`. So the listed set and the retained set are the same runs (with `none`
+/// nothing is retained).
+pub fn worst_flown(records: &[RunRecord], spec: &CampaignSpec) -> Vec<u64> {
+    let flew: BTreeMap<u64, &RunRecord> = records
+        .iter()
+        .filter(|r| r.metrics.is_some())
+        .map(|r| (r.index, r))
+        .collect();
+    let (metric, count, failed_only) = match spec.retention {
+        Retention::WorstK { k, metric } => (metric, k, false),
+        Retention::Failed => (spec.worst.metric, spec.worst.count, true),
+        _ => (spec.worst.metric, spec.worst.count, false),
+    };
+    rank_worst(records, &metric)
+        .into_iter()
+        .filter(|i| flew.get(i).is_some_and(|r| !failed_only || !r.passed))
+        .take(count)
+        .collect()
 }
 
 /// The indices whose full record the retention policy keeps (sorted).
@@ -120,6 +146,23 @@ pub struct WorstRun {
     pub reason: String,
     pub failed_criteria: Vec<String>,
     pub rerun: String,
+    /// The dispersed values, `target = value` in spec order.
+    pub values: Vec<(String, f64)>,
+}
+
+/// A worst run that flew ([`worst_flown`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WorstFlown {
+    pub index: u64,
+    /// The ranking metric's value.
+    pub metric: String,
+    pub value: Option<f64>,
+    pub status: String,
+    pub passed: bool,
+    pub reason: String,
+    /// Its full record is kept in `mcap/` (`run-NNNNNN.*`).
+    pub retained: bool,
+    pub values: Vec<(String, f64)>,
 }
 
 /// A failure criterion and how many runs failed it.
@@ -152,6 +195,13 @@ pub struct Summary {
     pub saturation: BTreeMap<String, SaturationSummary>,
     pub worst_metric: String,
     pub worst: Vec<WorstRun>,
+    /// The worst runs that flew, the same runs as those retained.
+    pub worst_flown: Vec<WorstFlown>,
+    /// Why runs failed: diverged by reason, criteria missed by criterion, invalid draws.
+    pub taxonomy: Taxonomy,
+    /// Every dispersed parameter by its influence on failure and the key metrics, most
+    /// influential first ([`super::sensitivity`]).
+    pub sensitivity: Vec<Influence>,
 }
 
 impl Summary {
@@ -239,8 +289,34 @@ impl Summary {
                 reason: r.status.reason(),
                 failed_criteria: r.failed_criteria.clone(),
                 rerun: rerun_command(spec_source, r.index),
+                values: named_values(r),
             })
             .collect();
+        let (wf_metric, retained) = match spec.retention {
+            Retention::WorstK { metric, .. } => (metric, true),
+            Retention::None => (spec.worst.metric, false),
+            _ => (spec.worst.metric, true),
+        };
+        let worst_flown = worst_flown(records, spec)
+            .into_iter()
+            .filter_map(|i| by_index.get(&i).copied())
+            .map(|r| WorstFlown {
+                index: r.index,
+                metric: wf_metric.name(),
+                value: r.metric(&wf_metric),
+                status: r.status.word().to_string(),
+                passed: r.passed,
+                reason: if r.status.reason().is_empty() {
+                    r.failed_criteria.join("; ")
+                } else {
+                    r.status.reason()
+                },
+                retained,
+                values: named_values(r),
+            })
+            .collect();
+        let criteria_text: Vec<String> = spec.pass.iter().map(|c| c.to_string()).collect();
+        let targets: Vec<String> = spec.dispersions.iter().map(|d| d.target.path()).collect();
         let mut crit_text: Vec<String> = spec.pass.iter().map(|c| c.to_string()).collect();
         crit_text.push("no divergence".into());
         let rate = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
@@ -269,6 +345,9 @@ impl Summary {
             saturation,
             worst_metric: spec.worst.metric.name(),
             worst,
+            worst_flown,
+            taxonomy: Taxonomy::of(records, &criteria_text),
+            sensitivity: super::sensitivity::rank(&targets, &spec.report.metrics, records),
         }
     }
 
@@ -277,6 +356,11 @@ impl Summary {
         s.push('\n');
         s
     }
+}
+
+/// A run's dispersed values as `(target, value)`.
+fn named_values(r: &RunRecord) -> Vec<(String, f64)> {
+    r.values.iter().map(|(t, v)| (t.path(), *v)).collect()
 }
 
 /// The command that reproduces run `index`.

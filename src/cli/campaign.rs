@@ -1,12 +1,14 @@
-//! `flightbench campaign …`: run, show-default, rerun, merge, compare. Parsing and printing
-//! only; every step is a call into [`flightbench::campaign`].
+//! `flightbench campaign …`: run, show-default, rerun, merge, compare, report, history.
+//! Parsing and printing only; every step is a call into [`flightbench::campaign`].
 
 use flightbench::campaign::directory::CampaignDir;
 use flightbench::campaign::output::{write_atomic, Manifest, Shard};
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
 use flightbench::campaign::runner::{run_campaign, Progress, RunOptions, Tally};
-use flightbench::campaign::{compare, merge, Campaign, CampaignError, McapRetainer};
+use flightbench::campaign::{
+    compare, history, merge, report, Campaign, CampaignError, McapRetainer,
+};
 use flightbench::clobber;
 use flightbench::signals::Interrupt;
 use std::io::IsTerminal;
@@ -30,6 +32,34 @@ pub enum CampaignCommand {
     Merge(MergeArgs),
     /// Compare a campaign with a baseline: exit 0 no regression, 1 regression.
     Compare(CompareArgs),
+    /// Write a campaign directory's report again, with the verdict against a baseline when
+    /// given: exit 0, or 1 for a regression.
+    Report(ReportArgs),
+    /// The nights side by side: failure rate and key percentiles night by night, regressions
+    /// marked (history.html and history.json).
+    History(HistoryArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// The campaign directory (its report.html is replaced).
+    pub dir: PathBuf,
+    /// A baseline campaign directory: the verdict heads the report (and goes to verdict.json).
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct HistoryArgs {
+    /// Campaign directories, oldest night first.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The page to write (its data goes beside it with the extension .json).
+    #[arg(long, default_value = "campaign-history.html")]
+    pub out: PathBuf,
+    /// Replace existing (unrelated) output files.
+    #[arg(long)]
+    pub force: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -64,6 +94,10 @@ pub struct RunArgs {
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
+    /// A baseline campaign directory: once the campaign is complete, its verdict against the
+    /// baseline heads the report (and goes to verdict.json); a regression exits 1.
+    #[arg(long)]
+    pub baseline: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]
@@ -165,7 +199,58 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
             Ok(0)
         }
         CampaignCommand::Compare(a) => compare_cmd(&a),
+        CampaignCommand::Report(a) => report_cmd(&a),
+        CampaignCommand::History(a) => history_cmd(&a),
     }
+}
+
+/// Print where the report is and the verdict line; exit 1 for a regression.
+fn report_verdict(dir: &Path, verdict: Option<&compare::Verdict>) -> i32 {
+    let report = dir.join("report.html");
+    println!(
+        "report: {}",
+        std::path::absolute(&report).unwrap_or(report).display()
+    );
+    match verdict {
+        Some(v) => {
+            println!(
+                "verdict against {}: {}",
+                v.baseline,
+                if v.regression {
+                    format!("REGRESSION ({})", v.reasons.join("; "))
+                } else {
+                    "no regression".into()
+                }
+            );
+            i32::from(v.regression)
+        }
+        None => 0,
+    }
+}
+
+fn report_cmd(a: &ReportArgs) -> anyhow::Result<i32> {
+    if let Some(b) = &a.baseline {
+        // Exit 1 means a regression: every failure of the comparison is exit 2.
+        let (s, v) = report::regenerate(&a.dir, Some(b)).map_err(as_usage)?;
+        println!("{} of {} runs passed", s.passed, s.runs);
+        return Ok(report_verdict(&a.dir, v.as_ref()));
+    }
+    let (s, _) = report::regenerate(&a.dir, None)?;
+    println!("{} of {} runs passed", s.passed, s.runs);
+    Ok(report_verdict(&a.dir, None))
+}
+
+fn history_cmd(a: &HistoryArgs) -> anyhow::Result<i32> {
+    let inputs: Vec<&Path> = a.dirs.iter().map(PathBuf::as_path).collect();
+    for p in [a.out.clone(), a.out.with_extension("json")] {
+        clobber::check(&p, &inputs, a.force).map_err(|e| CampaignError::Usage {
+            message: e.to_string(),
+        })?;
+    }
+    let h = history::write_history(&a.dirs, &a.out)?;
+    print!("{}", h.to_markdown());
+    println!("history: {}", a.out.display());
+    Ok(0)
 }
 
 /// How retained runs are written: every channel to MCAP.
@@ -258,6 +343,10 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         message: e.to_string(),
     })?;
     let mut campaign = Campaign::load(a.spec.as_deref())?;
+    // A baseline that is no campaign directory is refused before the (long) run.
+    if let Some(b) = &a.baseline {
+        Manifest::open(b)?;
+    }
     // A resume continues the directory's campaign: without `--runs` it keeps the run count the
     // directory was started (or last extended) with, whatever the spec file says now.
     let out = match &a.out {
@@ -298,6 +387,7 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         resume: a.resume,
         stop_after: None,
         interrupt: Some(interrupt),
+        skip_traces: false,
     };
     let mut progress: Box<dyn Progress> = if a.quiet {
         Box::new(flightbench::campaign::runner::NoProgress)
@@ -350,12 +440,14 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         d.confidence * 100.0,
         d.pass_rate_lower_bound * 100.0
     );
-    let report = out.join("report.html");
-    println!(
-        "report: {}",
-        std::path::absolute(&report).unwrap_or(report).display()
-    );
-    Ok(if outcome.complete { 0 } else { 1 })
+    if !outcome.complete {
+        return Ok(1);
+    }
+    let verdict = match &a.baseline {
+        Some(b) => report::regenerate(&out, Some(b)).map_err(as_usage)?.1,
+        None => None,
+    };
+    Ok(report_verdict(&out, verdict.as_ref()))
 }
 
 fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
