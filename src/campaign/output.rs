@@ -21,7 +21,7 @@ pub const RUNS_CSV: &str = "runs.csv";
 pub const SUMMARY: &str = "summary.json";
 pub const REPORT: &str = "report.html";
 pub const RETAINED_DIR: &str = "mcap";
-/// The decimated traces of every run ([`super::traces`]).
+/// The decimated traces of every run (written by the trace store).
 pub const TRACES: &str = "traces.bin";
 /// The verdict against a baseline (`campaign run … --baseline`, `campaign report --baseline`).
 pub const VERDICT: &str = "verdict.json";

@@ -122,13 +122,13 @@ pub fn run_one(
 }
 
 /// A sink that needs the actuator magnitude limits of the airframe the run flies, known once the
-/// scenario is built (the decimated trace of [`super::traces`] stores deflections as fractions
+/// scenario is built (the campaign trace store keeps deflections as fractions
 /// of them).
 pub trait LimitedSink: Sink {
     fn set_limits(&mut self, mag_limit_rad: [f64; crate::model::airframe::N_ACT]);
 }
 
-/// [`run_one`] that also feeds `trace` (e.g. the run's decimated trace), told the actuator
+/// [`run_one`] that also feeds `trace` (the decimated trace store), told the actuator
 /// limits of the built airframe first.
 pub fn run_one_traced(
     campaign: &Campaign,

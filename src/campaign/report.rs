@@ -1032,11 +1032,10 @@ pub fn render(
             let flew = records.iter().filter(|r| r.metrics.is_some()).count();
             let _ = write!(
                 h,
-                "<p>Percentile envelopes over the {} traced runs (of {flew} that flew), decimated to {} instants over {} s ({}); the {} worst runs overlaid (red: failed).</p><div class=grid>",
+                "<p>Percentile envelopes over the {} traced runs (of {flew} that flew), decimated to {} instants over {} s (α, β, ps sampled; deflections and residuals as the peak between instants); the {} worst runs overlaid (red: failed).</p><div class=grid>",
                 t.runs.len(),
                 t.header.points,
                 t.header.duration_s,
-                "α, β, ps sampled; deflections and residuals as the peak between instants",
                 overlay.len()
             );
             for c in envelope_charts(t, &overlay) {

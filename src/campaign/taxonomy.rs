@@ -139,7 +139,7 @@ impl Taxonomy {
                 }
             })
             .collect();
-        criteria_missed.sort_by(|a, b| b.runs.cmp(&a.runs));
+        criteria_missed.sort_by_key(|c| std::cmp::Reverse(c.runs));
         let invalid_by = counts(records.iter().filter_map(|r| match &r.status {
             RunStatus::Invalid { reason } => Some((reason_class(reason), r.index)),
             _ => None,
