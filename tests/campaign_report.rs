@@ -294,3 +294,70 @@ fn traces_agree_with_the_metrics_and_listed_runs_are_the_retained_runs() {
         "{err}"
     );
 }
+
+/// Traces are a pure function of (spec, index): two shards merged hold the same traces as the
+/// unsharded campaign (whatever order the runs finished in), and a resumed campaign traces the
+/// runs of both invocations.
+#[test]
+fn merged_and_resumed_campaigns_hold_the_unsharded_traces() {
+    use flightbench::campaign::output::Shard;
+    let c = short_campaign(10);
+    let whole = fresh_dir("report/traces-whole");
+    run_into(&c, &whole, 2);
+    let mut shards = Vec::new();
+    for i in 0..2 {
+        let d = fresh_dir(&format!("report/traces-shard-{i}"));
+        let opts = RunOptions {
+            threads: Some(1),
+            shard: Some(Shard::new(i, 2).unwrap()),
+            ..Default::default()
+        };
+        run_campaign(
+            &c,
+            &d,
+            &opts,
+            &mut NoProgress,
+            &flightbench::campaign::JsonRetainer,
+        )
+        .unwrap();
+        shards.push(d);
+    }
+    let merged = fresh_dir("report/traces-merged");
+    flightbench::campaign::merge::merge(&shards, &merged, &flightbench::campaign::JsonRetainer)
+        .unwrap();
+    let a = TraceSet::read(&whole).unwrap().unwrap();
+    let b = TraceSet::read(&merged).unwrap().unwrap();
+    assert_eq!(a.runs.len(), 10);
+    assert_eq!(a, b);
+    // Stopped after 4 runs, then resumed: every run traced once.
+    let resumed = fresh_dir("report/traces-resumed");
+    let stop = RunOptions {
+        threads: Some(1),
+        stop_after: Some(4),
+        ..Default::default()
+    };
+    let o = run_campaign(
+        &c,
+        &resumed,
+        &stop,
+        &mut NoProgress,
+        &flightbench::campaign::JsonRetainer,
+    )
+    .unwrap();
+    assert!(!o.complete);
+    let again = RunOptions {
+        threads: Some(2),
+        resume: true,
+        ..Default::default()
+    };
+    run_campaign(
+        &c,
+        &resumed,
+        &again,
+        &mut NoProgress,
+        &flightbench::campaign::JsonRetainer,
+    )
+    .unwrap();
+    assert_eq!(TraceSet::read(&resumed).unwrap().unwrap(), a);
+    assert_eq!(read(&resumed, "summary.json"), read(&whole, "summary.json"));
+}

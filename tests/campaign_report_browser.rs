@@ -489,3 +489,43 @@ fn a_10000_run_report_stays_under_10_mb_and_renders() {
     // The scratch campaign is large: it goes once checked.
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `campaign history`: three nights, the last one with more divergence; the page renders every
+/// chart without a console message and marks that night.
+#[test]
+fn the_history_page_renders_and_marks_the_regression_night() {
+    let chromium = chromium();
+    let good = fresh_dir("report/history-good");
+    run_into(&short_campaign(12), &good, 2);
+    let bad = fresh_dir("report/history-bad");
+    let text = short_spec_toml(12, "").replacen(
+        "\"duration_s=8.0\"",
+        "\"duration_s=8.0\", \"envelope.vt_min_m_s=200\"",
+        1,
+    );
+    let c = flightbench::campaign::Campaign::from_toml_str("bad.toml", &text, None).unwrap();
+    run_into(&c, &bad, 2);
+    let dir = fresh_dir("report/history-page");
+    std::fs::create_dir_all(&dir).unwrap();
+    let page = dir.join("history.html");
+    let h = flightbench::campaign::history::write_history(
+        &[good.clone(), good.clone(), bad.clone()],
+        &page,
+    )
+    .unwrap();
+    assert_eq!(
+        h.nights.iter().map(|n| n.regression).collect::<Vec<_>>(),
+        vec![None, Some(false), Some(true)]
+    );
+    let html = std::fs::read_to_string(&page).unwrap();
+    let expected = html.matches("<div class=chart id=").count();
+    assert_eq!(expected, 1 + h.metrics.len());
+    let Probed { dom, log, problems } = load_probed(&chromium, &dir, "history.probed.html", &html);
+    assert_eq!(
+        body_attr(&dom, "data-plots-rendered").as_deref(),
+        Some(expected.to_string().as_str()),
+        "{log}"
+    );
+    assert!(problems.is_empty(), "{problems:?}");
+    assert!(dom.contains("1 marked as a regression: history-bad"));
+}
