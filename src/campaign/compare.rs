@@ -209,11 +209,7 @@ fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
 /// invalid draw (it never flew).
 fn oriented_value(r: &RunRecord, m: &Metric) -> Option<f64> {
     r.metrics.as_ref()?;
-    let sign = if m.better() == Better::Higher {
-        -1.0
-    } else {
-        1.0
-    };
+    let sign = m.worse_sign();
     Some(match (&r.status, r.metric(m)) {
         (RunStatus::Completed, Some(x)) => sign * x,
         _ => f64::INFINITY,
@@ -221,7 +217,7 @@ fn oriented_value(r: &RunRecord, m: &Metric) -> Option<f64> {
 }
 
 /// Values of a metric over the runs that flew, oriented ([`oriented_value`]), sorted.
-fn oriented(records: &[RunRecord], m: &Metric) -> Vec<f64> {
+pub(crate) fn oriented(records: &[RunRecord], m: &Metric) -> Vec<f64> {
     let mut v: Vec<f64> = records
         .iter()
         .filter_map(|r| oriented_value(r, m))
@@ -282,11 +278,7 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
         && cm.spec.runs == bm.spec.runs
         && targets(&cm) == targets(&bm);
     for m in &vd.metrics {
-        let sign = if m.better() == Better::Higher {
-            -1.0
-        } else {
-            1.0
-        };
+        let sign = m.worse_sign();
         let (a, b) = (oriented(&br, m), oriented(&cr, m));
         let (qa, qb) = (quantiles(&a, sign), quantiles(&b, sign));
         let raw = |v: &[f64], q: f64| quantile_sorted(v, q);

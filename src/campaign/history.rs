@@ -4,9 +4,9 @@
 //! night before it by the campaign verdict; the nights whose verdict is a regression are
 //! marked. Written as `history.json` data and a self-contained `history.html` page.
 
-use super::compare::{compare, Verdict};
+use super::compare::{compare, oriented, Verdict};
 use super::directory::CampaignDir;
-use super::metric::{Better, Metric};
+use super::metric::Metric;
 use super::record::{RunRecord, RunStatus};
 use super::report::{label, num, page};
 use super::stats::quantile_sorted;
@@ -50,21 +50,8 @@ pub struct History {
 /// A metric's p-th percentile over the runs that flew, with a run that did not complete (or a
 /// value "never") at the worst; `None` when that percentile is the worst value.
 fn percentile(records: &[RunRecord], m: &Metric, p: f64) -> Option<f64> {
-    let sign = if m.better() == Better::Higher {
-        -1.0
-    } else {
-        1.0
-    };
-    let mut v: Vec<f64> = records
-        .iter()
-        .filter(|r| r.metrics.is_some())
-        .map(|r| match (&r.status, r.metric(m)) {
-            (RunStatus::Completed, Some(x)) => sign * x,
-            _ => f64::INFINITY,
-        })
-        .collect();
-    v.sort_by(f64::total_cmp);
-    quantile_sorted(&v, p)
+    let sign = m.worse_sign();
+    quantile_sorted(&oriented(records, m), p)
         .filter(|x| x.is_finite())
         .map(|x| sign * x)
 }

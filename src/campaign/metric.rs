@@ -199,6 +199,15 @@ impl Metric {
         self.value(r).unwrap_or(f64::INFINITY)
     }
 
+    /// +1 when larger values are worse, −1 when smaller are: multiplying by it orients a value
+    /// so that larger is worse.
+    pub fn worse_sign(&self) -> f64 {
+        match self.better() {
+            Better::Higher => -1.0,
+            _ => 1.0,
+        }
+    }
+
     /// Which direction is better.
     pub fn better(&self) -> Better {
         use ScalarMetric as S;

@@ -29,7 +29,7 @@
 
 use super::compare::Verdict;
 use super::directory::CampaignDir;
-use super::metric::{Better, Metric};
+use super::metric::Metric;
 use super::output::{write_atomic, REPORT, RETAINED_DIR, VERDICT};
 use super::record::{RunRecord, RunStatus};
 use super::retain::run_stem;
@@ -313,11 +313,7 @@ fn inf_rate(records: &[RunRecord]) -> f64 {
 /// beyond the axis), with failed runs marked and thresholds and percentiles labelled.
 fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize) -> Chart {
     let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
-    let sign = if m.better() == Better::Higher {
-        -1.0
-    } else {
-        1.0
-    };
+    let sign = m.worse_sign();
     let mut all: Vec<(f64, &RunRecord)> = flew
         .iter()
         .map(|r| (sign * worst_oriented(r, m), *r))

@@ -15,7 +15,7 @@
 //! list is sorted by that value, largest first (ties by spec order). Within a measure all
 //! parameters share the same runs, so ordering by the statistic is ordering by its p-value.
 
-use super::metric::{Better, Metric};
+use super::metric::Metric;
 use super::record::{RunRecord, RunStatus};
 use super::stats::{auc, kolmogorov_smirnov, spearman};
 use serde::Serialize;
@@ -53,10 +53,7 @@ pub struct Influence {
 /// The metric's value oriented for ranking: a run that did not complete, or a value "never",
 /// is the worst value.
 pub fn worst_oriented(r: &RunRecord, m: &Metric) -> f64 {
-    let worst = match m.better() {
-        Better::Higher => f64::NEG_INFINITY,
-        _ => f64::INFINITY,
-    };
+    let worst = m.worse_sign() * f64::INFINITY;
     if r.status != RunStatus::Completed {
         return worst;
     }
