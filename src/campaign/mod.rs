@@ -20,8 +20,11 @@
 //! ```
 //!
 //! Output directory: `manifest.json` (spec, hash, version, git revision, shard, timing),
-//! `runs.jsonl` (append-only journal, one line per finished run), `runs.csv`, `summary.json`,
-//! `report.html`, and `mcap/` with the retained runs ([`retain`]).
+//! `runs.jsonl` (append-only journal, one line per finished run), `runs.csv`, `summary.json`
+//! (with the failure [`taxonomy`] and the [`sensitivity`] ranking), `traces.bin` (every run's
+//! decimated trace, [`traces`]), `report.html` ([`report`]), `verdict.json` against a baseline
+//! ([`compare`]), and `mcap/` with the retained runs ([`retain`]). [`history`] sets nights side
+//! by side.
 
 pub mod compare;
 pub mod directory;

@@ -163,7 +163,13 @@ fn axis(kind: &str, name: &str, log: bool) -> Value {
 
 /// A labelled horizontal (`yAxis`) or vertical (`xAxis`) line.
 fn mark(along: &str, at: f64, text: &str, color: &str) -> Value {
-    json!({along: num(at), "label": {"formatter": text, "fontSize": 10, "color": color},
+    // A horizontal line's label sits inside the plot, above the line's end (not under the axis).
+    let position = if along == "yAxis" {
+        "insideEndTop"
+    } else {
+        "end"
+    };
+    json!({along: num(at), "label": {"formatter": text, "fontSize": 10, "color": color, "position": position},
            "lineStyle": {"color": color, "type": "dashed", "width": 1.5}})
 }
 
