@@ -439,9 +439,7 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
 
 impl Verdict {
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        super::output::pretty_json(self)
     }
 
     /// A markdown report (for CI job summaries and pull-request comments).

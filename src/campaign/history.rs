@@ -120,9 +120,7 @@ pub fn history(dirs: &[PathBuf]) -> Result<History, CampaignError> {
 
 impl History {
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        super::output::pretty_json(self)
     }
 
     /// The nights whose verdict against the night before is a regression.

@@ -26,6 +26,14 @@ pub const TRACES: &str = "traces.bin";
 /// The verdict against a baseline (`campaign run … --baseline`, `campaign report --baseline`).
 pub const VERDICT: &str = "verdict.json";
 
+/// A value as pretty JSON with a final newline (`summary.json`, `verdict.json`,
+/// `history.json`).
+pub fn pretty_json(v: &impl Serialize) -> String {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
 /// Create the output directory `out` (and its parents). A path that exists as something other
 /// than a directory is bad input, not an I/O failure.
 pub fn create_out_dir(out: &Path) -> Result<(), CampaignError> {

@@ -352,9 +352,7 @@ impl Summary {
     }
 
     pub fn to_json(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
+        super::output::pretty_json(self)
     }
 }
 
