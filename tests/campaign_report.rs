@@ -83,6 +83,50 @@ fn a_planted_cause_of_failure_is_ranked_first() {
     let html = read(&dir, "report.html");
     assert_eq!(html.matches("<div class=chart id=\"sens-").count(), 4);
     assert!(html.contains("Most influential parameter: <b>commands.alpha_deg.peak</b>"));
+    // Every plotted point carries its run index and its values of the top four parameters
+    // (the hover shows them with the rerun command).
+    let open = "<script type=\"application/json\" id=\"report-data\">";
+    let start = html.find(open).unwrap() + open.len();
+    let end = start + html[start..].find("</script>").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    assert!(data["rerun"]
+        .as_str()
+        .unwrap()
+        .starts_with("flightbench campaign rerun /"));
+    let chart = data["charts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"].as_str().unwrap().starts_with("sens-"))
+        .unwrap();
+    assert_eq!(
+        chart["option"]["_names"][0], "commands.alpha_deg.peak",
+        "the top plot first"
+    );
+    assert_eq!(chart["option"]["_values"][0], "commands.alpha_deg.peak");
+    let failed = chart["option"]["series"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == "failed")
+        .unwrap();
+    let records = flightbench::campaign::directory::read_journal(&dir, false).unwrap();
+    let points = failed["data"].as_array().unwrap();
+    assert_eq!(points.len(), missed as usize, "every failed run is drawn");
+    for p in points {
+        let p = p.as_array().unwrap();
+        assert_eq!(p.len(), 3 + 4);
+        let r = &records[p[2].as_u64().unwrap() as usize];
+        assert!(!r.passed);
+        let peak = r
+            .values
+            .iter()
+            .find(|(t, _)| t.path() == "commands.alpha_deg.peak")
+            .unwrap()
+            .1;
+        assert!((p[0].as_f64().unwrap() - peak).abs() < 1e-3 * peak);
+        assert_eq!(p[0], p[3], "x is the top parameter");
+    }
 }
 
 /// The survivorship case. Raising the minimum airspeed of the envelope to the baseline's median

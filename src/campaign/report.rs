@@ -203,12 +203,13 @@ fn sensitivity_chart(
     k: usize,
     inf: &Influence,
     metric: &Metric,
+    top: &Top,
 ) -> Chart {
     let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
     let point = |r: &&RunRecord| -> Option<Value> {
         let x = r.values.get(k)?.1;
         let y = r.metric(metric)?;
-        Some(json!([num(x), num(y), r.index]))
+        Some(top.point(vec![num(x), num(y), json!(r.index)], r))
     };
     let passing: Vec<&RunRecord> = flew.iter().copied().filter(|r| r.passed).collect();
     let mut ys: Vec<f64> = flew
@@ -299,10 +300,42 @@ fn sensitivity_chart(
     o["dataZoom"] =
         json!([{"type": "inside", "xAxisIndex": 0}, {"type": "inside", "yAxisIndex": 0}]);
     o["_names"] = json!([inf.parameter, label(&metric.name())]);
+    o["_values"] = json!(top.names);
     Chart {
         id: format!("sens-{k}"),
         kind: "scatter",
         option: o,
+    }
+}
+
+/// The most influential parameters, whose values every run's hover shows.
+struct Top {
+    /// Their positions in the spec's dispersions (and in a record's values).
+    positions: Vec<usize>,
+    names: Vec<String>,
+}
+
+impl Top {
+    /// The first [`TOP_PLOTS`] of the ranking.
+    fn of(spec: &CampaignSpec, ranking: &[Influence]) -> Self {
+        let targets: Vec<String> = spec.dispersions.iter().map(|d| d.target.path()).collect();
+        let positions: Vec<usize> = ranking
+            .iter()
+            .take(TOP_PLOTS)
+            .filter_map(|inf| targets.iter().position(|t| *t == inf.parameter))
+            .collect();
+        let names = positions.iter().map(|k| targets[*k].clone()).collect();
+        Self { positions, names }
+    }
+
+    /// A point `[x, y, index]` with the run's values of the top parameters appended.
+    fn point(&self, mut v: Vec<Value>, r: &RunRecord) -> Value {
+        v.extend(
+            self.positions
+                .iter()
+                .map(|k| r.values.get(*k).map_or(Value::Null, |(_, x)| num(*x))),
+        );
+        Value::Array(v)
     }
 }
 
@@ -317,7 +350,7 @@ fn inf_rate(records: &[RunRecord]) -> f64 {
 
 /// The CDF of a key metric over the runs that flew (a run that did not complete at its worst,
 /// beyond the axis), with failed runs marked and thresholds and percentiles labelled.
-fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize) -> Chart {
+fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize, top: &Top) -> Chart {
     let flew: Vec<&RunRecord> = records.iter().filter(|r| r.metrics.is_some()).collect();
     let sign = m.worse_sign();
     let mut all: Vec<(f64, &RunRecord)> = flew
@@ -343,7 +376,12 @@ fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize) -
     let failed: Vec<Value> = finite
         .iter()
         .filter(|(_, _, r)| !r.passed)
-        .map(|(i, v, r)| json!([num(*v), num((*i + 1) as f64 / total), r.index]))
+        .map(|(i, v, r)| {
+            top.point(
+                vec![num(*v), num((*i + 1) as f64 / total), json!(r.index)],
+                r,
+            )
+        })
         .collect();
     let mut lines: Vec<Value> = thresholds(spec, m)
         .into_iter()
@@ -387,6 +425,7 @@ fn cdf_chart(spec: &CampaignSpec, records: &[RunRecord], m: &Metric, n: usize) -
         o["dataZoom"] = json!([{"type": "inside", "xAxisIndex": 0}, {"type": "slider", "xAxisIndex": 0, "height": 14, "bottom": 22}]);
     }
     o["_names"] = json!([label(&m.name()), "fraction of runs"]);
+    o["_values"] = json!(top.names);
     Chart {
         id: format!("cdf-{n}"),
         kind: "scatter",
@@ -649,13 +688,15 @@ const SCRIPT: &str = r#"
   function fmt(v){ if (v === null || v === undefined) return '–'; var a = Math.abs(v);
     return (a !== 0 && (a >= 1e5 || a < 1e-3)) ? v.toExponential(3) : String(+v.toPrecision(5)); }
   function esc(s){ return String(s).replace(/&/g,'&amp;').replace(/</g,'&lt;'); }
-  function runTip(names){ return function(p){
+  function runTip(names, values){ return function(p){
     var d = p.data;
     if (p.seriesType === 'bar' && d) { return 'failed: ' + fmt(d[1]) + ' % of ' + d[2] + ' runs with ' + esc(names[0]) + ' near ' + fmt(d[0]); }
     if (!d || d.length < 3) { return esc(p.seriesName) + (d ? ': ' + fmt(d[0]) + ', ' + fmt(d[1]) : ''); }
     var i = d[2];
     return 'run ' + i + ' (' + esc(p.seriesName) + ')<br>' + esc(names[0]) + ' = ' + fmt(d[0]) +
-      '<br>' + esc(names[1]) + ' = ' + fmt(d[1]) + '<br><code>' + esc(data.rerun) + ' --index ' + i + '</code>';
+      '<br>' + esc(names[1]) + ' = ' + fmt(d[1]) + values.map(function(n, k){
+        return 3 + k < d.length ? '<br>' + esc(n) + ' = ' + fmt(d[3 + k]) : ''; }).join('') +
+      '<br><code>' + esc(data.rerun) + ' --index ' + i + '</code>';
   }; }
   var total = 0, ok = 0;
   data.charts.forEach(function(c){
@@ -664,7 +705,7 @@ const SCRIPT: &str = r#"
     total++;
     try {
       var o = c.option;
-      if (c.kind === 'scatter') { o.tooltip.formatter = runTip(o._names || ['x', 'y']); }
+      if (c.kind === 'scatter') { o.tooltip.formatter = runTip(o._names || ['x', 'y'], o._values || []); }
       var chart = echarts.init(el, null, {renderer: 'svg'});
       chart.setOption(o);
       var drawn = el.querySelectorAll('svg path, svg rect, svg polyline').length;
@@ -959,6 +1000,7 @@ pub fn render(
     let mut h = String::with_capacity(1 << 18);
     let mut charts: Vec<Chart> = Vec::new();
     let _ = write!(h, "<h1>Campaign {}</h1>", esc(&spec.name));
+    let top = Top::of(spec, &summary.sensitivity);
     headline(&mut h, spec, summary, verdict);
     taxonomy_section(&mut h, summary);
     if let Some(v) = verdict {
@@ -1003,7 +1045,7 @@ pub fn render(
             let Some(k) = targets.iter().position(|t| *t == inf.parameter) else {
                 continue;
             };
-            let c = sensitivity_chart(spec, records, k, inf, &plot_metric(spec, inf));
+            let c = sensitivity_chart(spec, records, k, inf, &plot_metric(spec, inf), &top);
             let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
             charts.push(c);
         }
@@ -1015,7 +1057,7 @@ pub fn render(
         "<section id=distributions><h2>Distributions of the key metrics</h2><div class=grid>",
     );
     for (n, m) in spec.report.metrics.iter().enumerate() {
-        let c = cdf_chart(spec, records, m, n);
+        let c = cdf_chart(spec, records, m, n, &top);
         let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
         charts.push(c);
     }
