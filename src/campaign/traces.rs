@@ -106,7 +106,7 @@ impl TraceHeader {
         8 + 4 * self.signals.len() * self.points
     }
 
-    /// The grid instants [s].
+    /// The grid instants, in seconds.
     pub fn times(&self) -> Vec<f64> {
         let n = self.points.max(2);
         (0..self.points)
