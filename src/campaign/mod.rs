@@ -20,12 +20,16 @@
 //! ```
 //!
 //! Output directory: `manifest.json` (spec, hash, version, git revision, shard, timing),
-//! `runs.jsonl` (append-only journal, one line per finished run), `runs.csv`, `summary.json`,
-//! `report.html`, and `mcap/` with the retained runs ([`retain`]).
+//! `runs.jsonl` (append-only journal, one line per finished run), `runs.csv`, `summary.json`
+//! (with the failure [`taxonomy`] and the [`sensitivity`] ranking), `traces.bin` (every run's
+//! decimated trace, [`traces`]), `report.html` ([`report`]), `verdict.json` against a baseline
+//! ([`compare`]), and `mcap/` with the retained runs ([`retain`]). [`history`] sets nights side
+//! by side.
 
 pub mod compare;
 pub mod directory;
 pub mod dispersion;
+pub mod history;
 pub mod lock;
 pub mod merge;
 pub mod metric;
@@ -36,9 +40,12 @@ pub mod retain;
 pub mod runner;
 pub mod search;
 pub mod seed;
+pub mod sensitivity;
 pub mod spec;
 pub mod stats;
 pub mod summary;
+pub mod taxonomy;
+pub mod traces;
 
 pub use dispersion::{Dispersion, Distribution, Target};
 pub use metric::Metric;
