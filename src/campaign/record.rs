@@ -143,7 +143,7 @@ pub fn run_one_traced(
     trace: Option<&mut dyn LimitedSink>,
 ) -> (RunRecord, Option<RunResult>) {
     let (values, scenario) = dispersed(campaign, index);
-    fly(campaign, index, values, scenario, sinks)
+    fly(campaign, index, values, scenario, sinks, trace)
 }
 
 /// Fly the campaign's scenario at the given dispersed `values` (any point of the dispersion
@@ -158,7 +158,7 @@ pub fn run_values(
         Some((t, v)) => Err(format!("{t} = {v}: the value is not finite")),
         None => scenario_of(campaign, &values),
     };
-    fly(campaign, index, values, scenario, sinks)
+    fly(campaign, index, values, scenario, sinks, None)
 }
 
 fn fly(
@@ -167,6 +167,7 @@ fn fly(
     values: Vec<(Target, f64)>,
     scenario: Result<Scenario, String>,
     sinks: &mut [&mut dyn Sink],
+    trace: Option<&mut dyn LimitedSink>,
 ) -> (RunRecord, Option<RunResult>) {
     let seed = campaign.spec.seed;
     let invalid = |reason: String| RunRecord {
