@@ -283,6 +283,73 @@ fn on_a_short_campaign_the_search_is_at_least_as_bad_as_every_run_and_reruns_bit
     assert_eq!(r2["best"]["badness"].as_f64().unwrap(), 2.0 * rmse - 1.0);
 }
 
+/// Start the search `args` writing into `out`, and send it `sig` once 40 evaluations are
+/// journalled; its exit status.
+fn stop_mid_search(args: &[String], out: &Path, sig: i32) -> std::process::ExitStatus {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_flightbench"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let journal = out.join("evaluations.jsonl");
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&journal)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if n >= 40 {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "finished before the signal"
+        );
+        assert!(t0.elapsed().as_secs() < 300, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let rc = unsafe { libc::kill(child.id() as i32, sig) };
+    assert_eq!(rc, 0);
+    let o = child.wait_with_output().unwrap();
+    assert!(!out.join("search.json").exists(), "stopped before the end");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    if sig != libc::SIGKILL {
+        assert!(
+            err.contains("run the same command again to continue"),
+            "{err}"
+        );
+    }
+    o.status
+}
+
+#[test]
+fn a_search_stopped_by_sigint_or_sigterm_exits_with_the_signal_code_and_resumes_equal() {
+    let dir = short_campaign_dir("search/signals", 24);
+    let root = dir.parent().unwrap().to_path_buf();
+    let args = |out: &Path| -> Vec<String> {
+        let out = out.to_str().unwrap();
+        ["campaign", "search", s(&dir), "--budget", "90", "--seeds", "3", "--out", out]
+            .iter()
+            .map(|a| a.to_string())
+            .collect()
+    };
+    let reference = root.join("uninterrupted");
+    assert_eq!(flightbench(&args(&reference).iter().map(|a| a.as_str()).collect::<Vec<_>>()).status.code(), Some(0));
+    for (sig, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
+        let out = root.join(format!("stopped-{sig}"));
+        let status = stop_mid_search(&args(&out), &out, sig);
+        assert_eq!(status.code(), Some(code), "signal {sig}");
+        let o = flightbench(&args(&out).iter().map(|a| a.as_str()).collect::<Vec<_>>());
+        assert_eq!(o.status.code(), Some(0));
+        assert_eq!(
+            read(&out, "search.json"),
+            read(&reference, "search.json"),
+            "stopped by signal {sig} and resumed = uninterrupted"
+        );
+    }
+}
+
 #[test]
 fn a_search_killed_with_sigkill_and_run_again_ends_with_the_same_result() {
     let dir = short_campaign_dir("search/kill", 24);
@@ -313,32 +380,8 @@ fn a_search_killed_with_sigkill_and_run_again_ends_with_the_same_result() {
     assert_eq!(o.status.code(), Some(0));
 
     let out = root.join("killed");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_flightbench"))
-        .args(args(&out))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    let journal = out.join("evaluations.jsonl");
-    let t0 = std::time::Instant::now();
-    loop {
-        let n = std::fs::read_to_string(&journal)
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if n >= 40 {
-            break;
-        }
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "finished before the kill"
-        );
-        assert!(t0.elapsed().as_secs() < 300, "no progress");
-        std::thread::sleep(std::time::Duration::from_millis(5));
-    }
-    let rc = unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
-    assert_eq!(rc, 0);
-    let _ = child.wait();
-    assert!(!out.join("search.json").exists(), "killed before the end");
+    let status = stop_mid_search(&args(&out), &out, libc::SIGKILL);
+    assert_eq!(status.code(), None, "killed");
     let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
         .args(args(&out))
         .output()

@@ -98,6 +98,9 @@ pub enum CampaignError {
          directory"
     )]
     Locked { dir: String, holder: String },
+    /// A signal stopped the command at a safe point; `what` says what is kept and how to go on.
+    #[error("stopped by {}: {what}", crate::signals::Interrupt::name(*signal))]
+    Interrupted { signal: i32, what: String },
 }
 
 /// An I/O failure on `path`, as every campaign module reports it.
@@ -113,7 +116,9 @@ impl CampaignError {
     pub fn is_usage(&self) -> bool {
         !matches!(
             self,
-            CampaignError::Io { .. } | CampaignError::NotReproducible { .. }
+            CampaignError::Io { .. }
+                | CampaignError::NotReproducible { .. }
+                | CampaignError::Interrupted { .. }
         )
     }
 }

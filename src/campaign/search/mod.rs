@@ -25,6 +25,7 @@ pub mod optimise;
 pub mod page;
 pub mod space;
 
+use crate::signals::Interrupt;
 use self::journal::{EvalJournal, Line};
 use self::objective::{Judge, Objective};
 use self::optimise::{
@@ -73,6 +74,9 @@ pub struct SearchOptions {
     pub rng_seed: Option<u64>,
     /// `--bound` overrides.
     pub bounds: Vec<BoundOverride>,
+    /// SIGINT/SIGTERM: no new evaluation starts once it is raised (those in flight finish
+    /// and are journalled), and the search ends with [`CampaignError::Interrupted`].
+    pub interrupt: Option<Interrupt>,
 }
 
 /// Seeds when `--seeds` is not given.
@@ -213,6 +217,7 @@ struct CampaignOracle<'a> {
     flown: AtomicU64,
     replayed: AtomicU64,
     journal_path: PathBuf,
+    interrupt: Interrupt,
 }
 
 impl CampaignOracle<'_> {
@@ -236,6 +241,17 @@ impl CampaignOracle<'_> {
             self.replayed.fetch_add(1, Ordering::Relaxed);
             self.lock_records().insert(key, l.record.clone());
             return Ok(l.badness);
+        }
+        if let Some(signal) = self.interrupt.signal() {
+            return Err(CampaignError::Interrupted {
+                signal,
+                what: format!(
+                    "{} evaluations flown, every one journalled in {}; run the same command \
+                     again to continue",
+                    self.flown.load(Ordering::Relaxed),
+                    self.journal_path.display()
+                ),
+            });
         }
         let record = fly();
         let badness = self.judge.badness(&record);
@@ -280,6 +296,7 @@ fn open_input(
     input: &str,
     out: &Path,
     threads: usize,
+    opts: &SearchOptions,
     check: impl Fn(&Campaign, u64) -> Result<(), CampaignError>,
     ready: impl Fn(&Campaign) -> Result<(), CampaignError>,
 ) -> Result<(CampaignDir, DirLock), CampaignError> {
@@ -310,12 +327,23 @@ fn open_input(
     let lock = DirLock::exclusive(out)?;
     ready(&campaign)?;
     let dir = out.join(CAMPAIGN_SUBDIR);
-    let opts = RunOptions {
+    let run_opts = RunOptions {
         threads: Some(threads),
         resume: true,
+        interrupt: opts.interrupt.clone(),
         ..Default::default()
     };
-    run_campaign(&campaign, &dir, &opts, &mut NoProgress, &JsonRetainer)?;
+    let outcome = run_campaign(&campaign, &dir, &run_opts, &mut NoProgress, &JsonRetainer)?;
+    if let Some(signal) = outcome.interrupted {
+        return Err(CampaignError::Interrupted {
+            signal,
+            what: format!(
+                "the campaign in {} is journalled up to there; run the same command again to \
+                 continue it and the search",
+                dir.display()
+            ),
+        });
+    }
     Ok((whole(CampaignDir::open(&dir)?)?, lock))
 }
 
@@ -399,7 +427,7 @@ pub fn search(
     };
     // The directory must hold nothing or this search before a spec's campaign is flown.
     let ready = |c: &Campaign| check_settings(out, &settings_of(c)?);
-    let (cdir, mut lock) = open_input(input, out, threads, check, ready)?;
+    let (cdir, mut lock) = open_input(input, out, threads, opts, check, ready)?;
     let campaign = &cdir.campaign;
     let space = Space::of(campaign, &opts.bounds)?;
     let judge = Judge::new(campaign, objective);
@@ -430,6 +458,7 @@ pub fn search(
         flown: AtomicU64::new(0),
         replayed: AtomicU64::new(0),
         journal_path: out.join(journal::EVALUATIONS),
+        interrupt: opts.interrupt.clone().unwrap_or_default(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

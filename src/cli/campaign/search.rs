@@ -4,6 +4,7 @@
 use flightbench::campaign::search::space::BoundOverride;
 use flightbench::campaign::search::{search, SearchOptions, WORST_SCENARIO};
 use flightbench::campaign::CampaignError;
+use flightbench::signals::Interrupt;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -55,8 +56,18 @@ pub fn run(a: &SearchArgs) -> anyhow::Result<i32> {
         threads: a.threads,
         rng_seed: a.rng_seed,
         bounds,
+        // SIGINT/SIGTERM stop at the next evaluation (a second one forces the exit).
+        interrupt: Interrupt::install().ok(),
     };
-    let o = search(&a.input, &out, &opts)?;
+    let o = match search(&a.input, &out, &opts) {
+        Ok(o) => o,
+        // Stopped at a safe point: the conventional code of the signal.
+        Err(e @ CampaignError::Interrupted { signal, .. }) => {
+            eprintln!("{e}");
+            return Ok(128 + signal);
+        }
+        Err(e) => return Err(e.into()),
+    };
     let r = &o.result;
     let num = |v: Option<f64>| v.map_or_else(|| "–".to_string(), |x| format!("{x:.6}"));
     println!(
