@@ -1,8 +1,9 @@
 //! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
-//! every channel of every step logged to MCAP (zstd chunks): single-threaded compression as in
-//! campaigns and `flightbench run --mcap` (one simulation per core), into memory and into a file,
-//! and, for comparison, with one compression worker thread and with 4 MiB chunks. Target: logged
-//! ≤ 3× the unlogged run; file ≤ 8 MB (the size is printed once).
+//! every channel of every step logged to MCAP (zstd chunks): on the simulating thread as in
+//! campaigns (one simulation per core), into memory and into a file; on a second thread as
+//! `flightbench run --mcap` does (`McapSink::in_background`); and, for comparison, with one zstd
+//! worker thread and with 4 MiB chunks. Targets: logged ≤ 3× the unlogged run with the second
+//! thread; file ≤ 9 MB (the size is printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flightbench::sim::runner::run_scenario;
@@ -40,6 +41,20 @@ fn telemetry_benches(c: &mut Criterion) {
     });
     group.bench_function("herbst_case1_30s_mcap_memory", |b| {
         b.iter(|| black_box(logged_to_memory(&sc, &prov, single)))
+    });
+    group.bench_function("herbst_case1_30s_mcap_memory_background", |b| {
+        b.iter(|| {
+            let sink = McapSink::new(Cursor::new(Vec::with_capacity(8 << 20)), &sc, &prov, single)
+                .expect("sink");
+            let mut bg = sink.in_background().expect("thread");
+            let result = run_scenario(&sc, &mut [&mut bg]).expect("run");
+            let (_, out) = bg
+                .join()
+                .expect("join")
+                .finish_into_inner(&RunEnd::of(&result))
+                .expect("finish");
+            black_box(out.into_inner().len())
+        })
     });
     let worker = McapOptions {
         compression_threads: 1,

@@ -22,6 +22,7 @@ pub mod metrics;
 pub mod model;
 pub mod paper;
 pub mod plot;
+pub mod registry;
 pub mod signals;
 pub mod sim;
 pub mod telemetry;

@@ -850,7 +850,8 @@ fn leaving_the_tables_is_recorded_in_metrics_log_and_flags() {
     assert_eq!(running[0].1, 0.0);
     assert!(running.windows(2).all(|w| w[1].1 >= w[0].1), "not monotone");
     let last = running.last().unwrap().1;
-    assert!((last - outside).abs() < 1e-9, "{last} vs {outside}");
+    // The running metric is a `float` field: the run's value rounded to single precision.
+    assert_eq!(last, f64::from(outside as f32), "{last} vs {outside}");
     drop(file);
     std::fs::remove_file(tmp.path().join("f16.mcap")).unwrap();
 

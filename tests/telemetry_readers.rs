@@ -1,7 +1,9 @@
 //! Independent readers: the Python `mcap` + `mcap-protobuf-support` packages and the TypeScript
 //! `@mcap/core` + `@mcap/support` packages (the libraries Foxglove uses) open a freshly written
 //! Herbst run, verify chunk, data-section and summary CRCs, decode every message with the
-//! schema embedded in the file and compare decoded values with what the Rust run reported.
+//! schema embedded in the file and compare decoded values with what the Rust run reported:
+//! all 120 closed-loop states bit for bit at two samples, and derived (`float`) signals as the
+//! in-memory value rounded to single precision.
 //!
 //! `scripts/install-test-deps.sh` (called by `.ci/run`) installs both readers (pinned). Where
 //! one is missing the test fails with that command: it never passes without having read.
@@ -9,6 +11,7 @@
 use flightbench::sim::closed_loop::Frame;
 use flightbench::sim::runner::run_scenario;
 use flightbench::sim::scenario::Scenario;
+use flightbench::telemetry::topics::state_vector_paths;
 use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -47,15 +50,22 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
         let last = frames.last().unwrap();
         let ns = |f: &Frame| (f.t_s * 1e9).round() as u64;
         let (f5, f10) = (at(5.0), at(10.0));
-        let checks = json!([
-            {"path": "/plant/state.alpha_deg", "log_time_ns": ns(f5), "value": f5.plant_state.alpha.to_degrees()},
-            {"path": "/plant/state.vt_m_s", "log_time_ns": ns(f10), "value": f10.plant_state.vt},
-            {"path": "/plant/actuators.dyl.position_deg", "log_time_ns": ns(f10), "value": f10.plant_state.delta[3].to_degrees()},
-            {"path": "/control/estimator.theta2_hat[1]", "log_time_ns": ns(last), "value": last.control.theta2_hat[1]},
-            {"path": "/control/manifold.r_w1_rad_s", "log_time_ns": ns(f10), "value": f10.manifold.r_w1},
-            {"path": "/metrics.rmse_deg", "log_time_ns": ns(last), "value": result.metrics.rmse_deg},
-            {"path": "/tf.translation.y", "log_time_ns": ns(last), "value": last.plant_state.north},
-        ]);
+        // Derived signals are `float` fields: the reader decodes the value rounded to single
+        // precision. Every closed-loop state is a `double` and must decode bit for bit.
+        let single = |x: f64| f64::from(x as f32);
+        let mut checks = vec![
+            json!({"path": "/plant/state.alpha_deg", "log_time_ns": ns(f5), "value": single(f5.plant_state.alpha.to_degrees())}),
+            json!({"path": "/plant/actuators.dyl.position_deg", "log_time_ns": ns(f10), "value": single(f10.plant_state.delta[3].to_degrees())}),
+            json!({"path": "/control/estimator.theta2_hat[1]", "log_time_ns": ns(last), "value": single(last.control.theta2_hat[1])}),
+            json!({"path": "/control/manifold.r_w1_deg_s", "log_time_ns": ns(f10), "value": single(f10.manifold.r_w1.to_degrees())}),
+            json!({"path": "/metrics.rmse_deg", "log_time_ns": ns(last), "value": single(result.metrics.rmse_deg)}),
+            json!({"path": "/tf.translation.y", "log_time_ns": ns(last), "value": single(last.plant_state.north)}),
+        ];
+        for f in [f5, last] {
+            for (i, p) in state_vector_paths().iter().enumerate() {
+                checks.push(json!({"path": p, "log_time_ns": ns(f), "value": f.state[i]}));
+            }
+        }
         let counts: serde_json::Map<String, serde_json::Value> = summary
             .messages
             .iter()

@@ -1,7 +1,9 @@
 //! Round trip through an MCAP file: a Herbst run is written with every channel, read back with
 //! the `mcap` crate (CRC-validated) and decoded with the schemas embedded in the file; every
 //! state of the closed-loop vector and a broad set of algebraic signals equal the in-memory
-//! values bit for bit, and the file is complete also when the run diverges or is interrupted.
+//! values bit for bit (the derived signals the schemas store as `float` equal the in-memory
+//! value rounded to single precision, bit for bit), and the file is complete also when the run
+//! diverges or is interrupted.
 
 use flightbench::metrics::MomentEffectiveness;
 use flightbench::sim::closed_loop::{Frame, N_CLOSED};
@@ -99,6 +101,11 @@ fn assert_series_bit_exact(
     }
 }
 
+/// A value rounded to single precision, as a `float` field stores it.
+fn single(x: f64) -> f64 {
+    f64::from(x as f32)
+}
+
 /// The last `/log` message's text and level.
 fn last_log(file: &McapFile) -> (String, i32) {
     let last = file.messages.last().expect("messages");
@@ -167,10 +174,10 @@ fn herbst_run_round_trips_bit_for_bit() {
     assert!(!file.chunk_indexes.is_empty());
     assert!(file.chunk_indexes.iter().all(|c| c.compression == "zstd"));
     assert!(file.message_index_count > 0);
-    // Regression guard on the size of the full-precision record (every channel, every step:
-    // 16.4 MB at zstd level 1). The 8 MB target is not met; README, Telemetry.
+    // Regression guard on the size of the lean record (every channel, every step, states in
+    // double, derived signals in float: 9.99 MB at zstd level 1; README, Telemetry).
     assert!(
-        file.file_size <= 17_000_000,
+        file.file_size <= 10_100_000,
         "file of the 30 s Herbst run: {} bytes",
         file.file_size
     );
@@ -202,14 +209,13 @@ fn herbst_run_round_trips_bit_for_bit() {
             "/plant/state.alpha_deg",
             Box::new(|f| f.plant_state.alpha.to_degrees()),
         ),
-        ("/plant/state.ps_rad_s", Box::new(|f| f.plant.omega_s[0])),
+        (
+            "/plant/state.ps_deg_s",
+            Box::new(|f| f.plant.omega_s[0].to_degrees()),
+        ),
         (
             "/plant/state.rs_dot_rad_s2",
             Box::new(|f| f.plant.omega_s_dot[2]),
-        ),
-        (
-            "/plant/state.theta_deg",
-            Box::new(|f| f.plant.euler[1].to_degrees()),
         ),
         ("/plant/state.mach", Box::new(|f| f.plant.mach)),
         ("/plant/state.qbar_pa", Box::new(|f| f.plant.qbar)),
@@ -224,10 +230,6 @@ fn herbst_run_round_trips_bit_for_bit() {
         (
             "/plant/state.chi_deg",
             Box::new(|f| f.plant.chi.to_degrees()),
-        ),
-        (
-            "/plant/state.down_dot_m_s",
-            Box::new(|f| f.plant.ned_velocity[2]),
         ),
         ("/plant/aero.cm", Box::new(|f| f.plant.coeffs[4])),
         ("/plant/aero.cz_bar", Box::new(|f| f.plant.aero.bar.cz)),
@@ -244,16 +246,12 @@ fn herbst_run_round_trips_bit_for_bit() {
             Box::new(move |_| truth.theta2()[1]),
         ),
         (
-            "/plant/aero.aero_moment_nm[1]",
-            Box::new(|f| f.plant.aero_moment[1]),
-        ),
-        (
             "/plant/actuators.de.u_d_rad",
             Box::new(|f| f.control.u_d[1]),
         ),
         (
-            "/plant/actuators.dyl.rate_rad_s",
-            Box::new(|f| f.plant.dx.delta[3]),
+            "/plant/actuators.dyl.rate_deg_s",
+            Box::new(|f| f.plant.dx.delta[3].to_degrees()),
         ),
         (
             "/plant/propulsion.thrust_per_engine_n",
@@ -264,12 +262,12 @@ fn herbst_run_round_trips_bit_for_bit() {
             Box::new(|f| f.plant.thrust_moment[2]),
         ),
         (
-            "/reference.alpha_cmd_rad",
-            Box::new(|f| f.scheduled.commands.alpha_d),
+            "/reference.alpha_cmd_deg",
+            Box::new(|f| f.scheduled.commands.alpha_d.to_degrees()),
         ),
         (
-            "/reference.ps_cmd_rad_s",
-            Box::new(|f| f.scheduled.commands.ps_d),
+            "/reference.ps_cmd_deg_s",
+            Box::new(|f| f.scheduled.commands.ps_d.to_degrees()),
         ),
         (
             "/reference.omega_bar_d_rad_s[1]",
@@ -329,12 +327,8 @@ fn herbst_run_round_trips_bit_for_bit() {
             Box::new(move |f| m2(f, &f.control.u_d)[2]),
         ),
         (
-            "/control/manifold.w_eta_tilde_norm",
-            Box::new(|f| f.manifold.r_w),
-        ),
-        (
-            "/control/manifold.r_d2_rad_s2",
-            Box::new(|f| f.manifold.r_d2),
+            "/control/manifold.r_d2_deg_s2",
+            Box::new(|f| f.manifold.r_d2.to_degrees()),
         ),
         (
             "/control/manifold.w2_eta_tilde_rad_s2[1]",
@@ -357,8 +351,14 @@ fn herbst_run_round_trips_bit_for_bit() {
     ];
     let texts: Vec<String> = checks.iter().map(|(p, _)| p.to_string()).collect();
     let series = read_paths(file, &paths(&texts)).unwrap();
+    // Every signal above is stored as `float` except the scenario's truth (a constant, double)
+    // and the /tf pose (Foxglove's doubles, rounded to single precision).
     for ((p, get), sr) in checks.iter().zip(&series) {
-        assert_series_bit_exact(p, sr, frames, get);
+        if p.starts_with("/plant/aero.true_theta") {
+            assert_series_bit_exact(p, sr, frames, get);
+        } else {
+            assert_series_bit_exact(p, sr, frames, |f| single(get(f)));
+        }
     }
 
     // The running metrics end at the run's reported metrics.
@@ -374,8 +374,8 @@ fn herbst_run_round_trips_bit_for_bit() {
     .unwrap();
     let last = |j: usize| ends[j].last().unwrap().1.unwrap();
     let m = &run.result.metrics;
-    assert_eq!(last(0).to_bits(), m.rmse_deg.to_bits());
-    assert_eq!(last(1).to_bits(), m.ec_j.to_bits());
+    assert_eq!(last(0).to_bits(), single(m.rmse_deg).to_bits());
+    assert_eq!(last(1).to_bits(), single(m.ec_j).to_bits());
     assert_eq!(last(2), samples as f64);
     assert_eq!(last(3), m.actuators.entries()[3].1.sat_episodes as f64);
 
@@ -695,4 +695,61 @@ fn a_zero_log_rate_is_refused() {
     .err()
     .expect("refused");
     assert!(e.to_string().contains("`log_every_steps` = 0"), "{e}");
+}
+
+/// Logging on a second thread (`run --mcap`) writes the very bytes the same-thread sink writes,
+/// also for a run that diverges (the frames, their order and the end record are the same).
+#[test]
+fn a_sink_on_a_second_thread_writes_the_same_bytes() {
+    use std::io::Cursor;
+    for (name, overrides) in [
+        ("herbst-case1", vec![]),
+        ("herbst-case1", vec!["controller.gamma1=1e6".to_string()]),
+    ] {
+        let sc = Scenario::load(name, &overrides).expect("scenario");
+        let prov = Provenance::of_scenario(&sc);
+        let new_sink =
+            || McapSink::new(Cursor::new(Vec::new()), &sc, &prov, McapOptions::default()).unwrap();
+        let mut same = new_sink();
+        let r1 = run_scenario(&sc, &mut [&mut same]).expect("run");
+        let (_, a) = same.finish_into_inner(&RunEnd::of(&r1)).unwrap();
+        let mut bg = new_sink().in_background().unwrap();
+        let r2 = run_scenario(&sc, &mut [&mut bg]).expect("run");
+        assert_eq!(
+            r1.divergence.is_some(),
+            overrides.len() == 1,
+            "{name} {overrides:?}"
+        );
+        let (s2, b) = bg
+            .join()
+            .unwrap()
+            .finish_into_inner(&RunEnd::of(&r2))
+            .unwrap();
+        assert_eq!(r1.steps, r2.steps, "{name}");
+        assert!(s2.samples > 10, "{name}: {} samples", s2.samples);
+        let (a, b) = (a.into_inner(), b.into_inner());
+        // Everything up to the summary section — header, schemas, channels, metadata,
+        // attachments, every chunk and message index, the data-end CRC — byte for byte. (The
+        // `mcap` crate orders the summary's schema records by hash map, differently per
+        // writer even on one thread, so the summary is compared by content.)
+        let summary_start = |f: &[u8]| {
+            let at = f.len() - 8 - 29 + 9;
+            u64::from_le_bytes(f[at..at + 8].try_into().unwrap()) as usize
+        };
+        let (sa, sb) = (summary_start(&a), summary_start(&b));
+        assert_eq!(sa, sb, "{name}: data sections of different length");
+        assert!(a[..sa] == b[..sb], "{name}: data sections differ");
+        assert_eq!(a.len(), b.len(), "{name}");
+        let stats = |bytes: Vec<u8>, file: &str| {
+            let p = out_path(file);
+            std::fs::write(&p, bytes).unwrap();
+            let f = read_file(&p).expect("read back");
+            (f.statistics, f.chunk_indexes.len(), f.message_index_count)
+        };
+        assert_eq!(
+            stats(a, "same-thread.mcap"),
+            stats(b, "second-thread.mcap"),
+            "{name}"
+        );
+    }
 }

@@ -82,13 +82,13 @@ fn run_logged(
         .collect();
     flightbench::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
-    // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
-    // hand-over than it overlaps (`benches/telemetry.rs`: 189 ms vs 103 ms for 30 s of Herbst).
     let options = McapOptions {
         log_every_steps: every,
         ..McapOptions::default()
     };
-    let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
+    // Logging (filling, encoding, compressing, writing) runs on a second thread; the file is
+    // byte for byte the one a same-thread sink writes (`telemetry::background`).
+    let mut sink = McapSink::create(path, force, sc, &provenance, options)?.in_background()?;
     // SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);
     // without handlers (they could not be installed) a signal simply ends the process.
     let interrupt = Interrupt::install().unwrap_or_else(|_| Interrupt::manual());
@@ -97,6 +97,7 @@ fn run_logged(
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
     };
+    let sink = sink.join()?;
     let summary = sink.finish_file(&end)?; // the error names the file
     let result = result?;
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);

@@ -15,6 +15,7 @@ use super::regressors::{self, Measured, ModelFunctions, Shared};
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::effectiveness::{self, ActVector};
 use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
+use crate::registry::Slot;
 use nalgebra::{Matrix2x3, Matrix3, SVector, Vector2, Vector3};
 
 type V5 = SVector<f64, N_ETA>;
@@ -217,12 +218,13 @@ impl Controller {
         let a1 = Vector2::from(cfg.a1);
         let a2 = Vector3::from(cfg.a2);
 
+        let x = StateView::new(xc);
         // State filter errors (7).
-        let z1 = Vector2::new(xc[SIGMA_HAT], xc[SIGMA_HAT + 1]) - sigma;
-        let z2 = Vector3::new(xc[OMEGA_HAT], xc[OMEGA_HAT + 1], xc[OMEGA_HAT + 2]) - omega;
+        let z1 = x.vec2(Slot::SigmaHat) - sigma;
+        let z2 = x.vec3(Slot::OmegaHat) - omega;
 
         // Observer estimate: (9), (12) for the NCEA; a state for the CEA (54).
-        let state5 = V5::from_column_slice(&xc[PHI0..PHI0 + N_ETA]);
+        let state5 = V5::from_column_slice(x.slot(Slot::Phi0));
         let eta_hat = if self.uses_ii_observer() {
             state5 - cfg.gamma0 * (mf.w1.transpose() * z1 + mf.w2.transpose() * z2)
         } else {
@@ -235,13 +237,13 @@ impl Controller {
         };
 
         // References (§5.5) and errors (2), (3), (24).
-        let sigma_r = Vector2::new(xc[REF], xc[REF + 1]);
-        let sigma_r_dot = Vector2::new(xc[REF_DOT], xc[REF_DOT + 1]);
-        let (ps_r, ps_r_dot) = (xc[REF + 2], xc[REF_DOT + 2]);
-        let omega_bar_r = Vector2::new(xc[OMEGA_BAR_R], xc[OMEGA_BAR_R + 1]);
-        let omega_bar_r_dot = Vector2::new(xc[OMEGA_BAR_R_DOT], xc[OMEGA_BAR_R_DOT + 1]);
-        let xi1 = Vector2::new(xc[XI1], xc[XI1 + 1]);
-        let xi2 = Vector3::new(xc[XI2], xc[XI2 + 1], xc[XI2 + 2]);
+        let sigma_r = x.vec2(Slot::SigmaR);
+        let sigma_r_dot = x.vec2(Slot::SigmaRDot);
+        let (ps_r, ps_r_dot) = (x.scalar(Slot::PsR), x.scalar(Slot::PsRDot));
+        let omega_bar_r = x.vec2(Slot::OmegaBarR);
+        let omega_bar_r_dot = x.vec2(Slot::OmegaBarRDot);
+        let xi1 = x.vec2(Slot::Xi1);
+        let xi2 = x.vec3(Slot::Xi2);
         let e1 = sigma - sigma_r;
         let e2 = omega - Vector3::new(ps_r, omega_bar_r[0], omega_bar_r[1]);
         let eps1 = e1 - xi1;
@@ -253,16 +255,11 @@ impl Controller {
             (Vector3::zeros(), Vector3::zeros())
         } else if self.uses_ii_observer() {
             (
-                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2])
-                    + cfg.gamma1 * mf.d1.transpose() * eps1,
-                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2])
-                    + g2vec.component_mul(&(mf.d2.transpose() * eps2)),
+                x.vec3(Slot::Phi1) + cfg.gamma1 * mf.d1.transpose() * eps1,
+                x.vec3(Slot::Phi2) + g2vec.component_mul(&(mf.d2.transpose() * eps2)),
             )
         } else {
-            (
-                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2]),
-                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2]),
-            )
+            (x.vec3(Slot::Phi1), x.vec3(Slot::Phi2))
         };
 
         // Virtual control (26): omega_bar_d = G1 [−f1 − W1 eta_hat − D1 theta1_hat + sigma_r_dot − A1 e1].
@@ -283,13 +280,13 @@ impl Controller {
         u_d.copy_from_slice(u_d_vec.as_slice());
         let mut u_c = [0.0; N_ACT];
         let mut u_c_dot = [0.0; N_ACT];
-        u_c.copy_from_slice(&xc[U_C..U_C + N_ACT]);
-        u_c_dot.copy_from_slice(&xc[U_C_DOT..U_C_DOT + N_ACT]);
+        u_c.copy_from_slice(x.slot(Slot::Uc));
+        u_c_dot.copy_from_slice(x.slot(Slot::UcDot));
 
         let mut wbar1_dot = SVector::<f64, 10>::zeros();
         let mut wbar2_dot = SVector::<f64, 15>::zeros();
-        wbar1_dot.copy_from_slice(&xc[WBAR_DOT..WBAR_DOT + 10]);
-        wbar2_dot.copy_from_slice(&xc[WBAR_DOT + 10..WBAR_DOT + 25]);
+        wbar1_dot.copy_from_slice(x.slot(Slot::Wbar1Dot));
+        wbar2_dot.copy_from_slice(x.slot(Slot::Wbar2Dot));
 
         if let Some(dx) = dxc {
             dx.fill(0.0);

@@ -1,4 +1,6 @@
-//! Layout of the controller's part of the closed-loop state vector (MODEL.md §7: 95 states).
+//! Layout of the controller's part of the closed-loop state vector (MODEL.md §7: 95 states),
+//! produced from the signal registry ([`crate::registry`]): the offsets below are the registry's
+//! slots, so reordering the registry moves them all.
 //!
 //! | offset | size | content (NCEA) | CEA (54) |
 //! |---|---|---|---|
@@ -18,48 +20,86 @@
 //! | `REF` | 3 | reference models [alpha_r, beta_r, ps_r] | same |
 //! | `REF_DOT` | 3 | their derivatives | same |
 
-pub const SIGMA_HAT: usize = 0;
-pub const OMEGA_HAT: usize = 2;
-pub const PHI0: usize = 5;
-pub const WBAR: usize = 10;
-pub const WBAR_DOT: usize = 35;
-pub const PHI1: usize = 60;
-pub const PHI2: usize = 63;
-pub const OMEGA_BAR_R: usize = 66;
-pub const OMEGA_BAR_R_DOT: usize = 68;
-pub const U_C: usize = 70;
-pub const U_C_DOT: usize = 77;
-pub const XI1: usize = 84;
-pub const XI2: usize = 86;
-pub const REF: usize = 89;
-pub const REF_DOT: usize = 92;
-/// Number of controller states.
-pub const N_CTRL: usize = 95;
-/// Number of regressor elements filtered by (14): 10 of W1 and 15 of W2.
-pub const N_W: usize = 25;
+use crate::registry::{self, Slot, N_PLANT_STATES};
 
-/// Names of the controller states, in vector order.
+/// Offset of a slot in the controller's part of the vector (registry order).
+const fn at(slot: Slot) -> usize {
+    slot.offset() - N_PLANT_STATES
+}
+
+pub const SIGMA_HAT: usize = at(Slot::SigmaHat);
+pub const OMEGA_HAT: usize = at(Slot::OmegaHat);
+pub const PHI0: usize = at(Slot::Phi0);
+/// W1 (10) then W2 (15).
+pub const WBAR: usize = at(Slot::Wbar1);
+pub const WBAR_DOT: usize = at(Slot::Wbar1Dot);
+pub const PHI1: usize = at(Slot::Phi1);
+pub const PHI2: usize = at(Slot::Phi2);
+pub const OMEGA_BAR_R: usize = at(Slot::OmegaBarR);
+pub const OMEGA_BAR_R_DOT: usize = at(Slot::OmegaBarRDot);
+pub const U_C: usize = at(Slot::Uc);
+pub const U_C_DOT: usize = at(Slot::UcDot);
+pub const XI1: usize = at(Slot::Xi1);
+pub const XI2: usize = at(Slot::Xi2);
+/// `[alpha_r, beta_r, ps_r]`: sigma_r (2) then ps_r.
+pub const REF: usize = at(Slot::SigmaR);
+pub const REF_DOT: usize = at(Slot::SigmaRDot);
+/// Number of controller states.
+pub const N_CTRL: usize = registry::N_STATES - N_PLANT_STATES;
+/// Number of regressor elements filtered by (14): 10 of W1 and 15 of W2.
+pub const N_W: usize = Slot::Wbar1.len() + Slot::Wbar2.len();
+
+// The grouped slots the controller addresses as one block are adjacent in the registry.
+const _: () = {
+    assert!(at(Slot::Wbar2) == WBAR + Slot::Wbar1.len());
+    assert!(at(Slot::Wbar2Dot) == WBAR_DOT + Slot::Wbar1Dot.len());
+    assert!(WBAR_DOT == WBAR + N_W);
+    assert!(at(Slot::PsR) == REF + 2 && at(Slot::PsRDot) == REF_DOT + 2);
+    assert!(REF_DOT == REF + 3);
+};
+
+/// Names of the controller states, in vector order (from the registry).
 pub fn state_names() -> [&'static str; N_CTRL] {
-    #[rustfmt::skip]
-    const NAMES: [&str; N_CTRL] = [
-        "sigma_hat_alpha", "sigma_hat_beta", "omega_hat_ps", "omega_hat_qs", "omega_hat_rs",
-        "phi0_0", "phi0_1", "phi0_2", "phi0_3", "phi0_4",
-        "wbar1_00", "wbar1_01", "wbar1_02", "wbar1_03", "wbar1_04",
-        "wbar1_10", "wbar1_11", "wbar1_12", "wbar1_13", "wbar1_14",
-        "wbar2_00", "wbar2_01", "wbar2_02", "wbar2_03", "wbar2_04",
-        "wbar2_10", "wbar2_11", "wbar2_12", "wbar2_13", "wbar2_14",
-        "wbar2_20", "wbar2_21", "wbar2_22", "wbar2_23", "wbar2_24",
-        "wbar1_dot_00", "wbar1_dot_01", "wbar1_dot_02", "wbar1_dot_03", "wbar1_dot_04",
-        "wbar1_dot_10", "wbar1_dot_11", "wbar1_dot_12", "wbar1_dot_13", "wbar1_dot_14",
-        "wbar2_dot_00", "wbar2_dot_01", "wbar2_dot_02", "wbar2_dot_03", "wbar2_dot_04",
-        "wbar2_dot_10", "wbar2_dot_11", "wbar2_dot_12", "wbar2_dot_13", "wbar2_dot_14",
-        "wbar2_dot_20", "wbar2_dot_21", "wbar2_dot_22", "wbar2_dot_23", "wbar2_dot_24",
-        "phi1_0", "phi1_1", "phi1_2", "phi2_0", "phi2_1", "phi2_2",
-        "qs_r", "rs_r", "qs_r_dot", "rs_r_dot",
-        "uc_da", "uc_de", "uc_dr", "uc_dyl", "uc_dyr", "uc_dzl", "uc_dzr",
-        "uc_dot_da", "uc_dot_de", "uc_dot_dr", "uc_dot_dyl", "uc_dot_dyr", "uc_dot_dzl", "uc_dot_dzr",
-        "xi1_alpha", "xi1_beta", "xi2_ps", "xi2_qs", "xi2_rs",
-        "alpha_r", "beta_r", "ps_r", "alpha_r_dot", "beta_r_dot", "ps_r_dot",
-    ];
-    NAMES
+    const ALL: [&str; registry::N_STATES] = registry::first_state_names();
+    let mut out = [""; N_CTRL];
+    out.copy_from_slice(&ALL[N_PLANT_STATES..]);
+    out
+}
+
+/// Named read view of the controller's state vector: each registry slot by name, never by
+/// offset arithmetic.
+#[derive(Debug, Clone, Copy)]
+pub struct StateView<'a>(&'a [f64]);
+
+impl<'a> StateView<'a> {
+    /// View `xc` (the controller's [`N_CTRL`] states).
+    pub fn new(xc: &'a [f64]) -> Self {
+        debug_assert_eq!(xc.len(), N_CTRL);
+        Self(xc)
+    }
+
+    /// The states of `slot`.
+    #[inline]
+    pub fn slot(self, slot: Slot) -> &'a [f64] {
+        let o = at(slot);
+        &self.0[o..o + slot.len()]
+    }
+
+    /// A two-state slot as a vector.
+    #[inline]
+    pub fn vec2(self, slot: Slot) -> nalgebra::Vector2<f64> {
+        nalgebra::Vector2::from_column_slice(self.slot(slot))
+    }
+
+    /// A three-state slot as a vector.
+    #[inline]
+    pub fn vec3(self, slot: Slot) -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::from_column_slice(self.slot(slot))
+    }
+
+    /// A one-state slot.
+    #[inline]
+    pub fn scalar(self, slot: Slot) -> f64 {
+        self.slot(slot)[0]
+    }
 }

@@ -19,55 +19,36 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Length of the plant state vector.
-pub const N_PLANT: usize = 25;
+pub const N_PLANT: usize = crate::registry::N_PLANT_STATES;
 
-/// Indices into the flat plant state vector.
+/// Indices into the flat plant state vector: the slots of the signal registry
+/// ([`crate::registry`]).
 pub mod idx {
-    pub const VT: usize = 0;
-    pub const ALPHA: usize = 1;
-    pub const BETA: usize = 2;
-    pub const P: usize = 3;
-    pub const Q: usize = 4;
-    pub const R: usize = 5;
+    use crate::registry::Slot;
+    pub const VT: usize = Slot::Vt.offset();
+    pub const ALPHA: usize = Slot::Alpha.offset();
+    pub const BETA: usize = Slot::Beta.offset();
+    pub const P: usize = Slot::P.offset();
+    pub const Q: usize = Slot::Q.offset();
+    pub const R: usize = Slot::R.offset();
     /// First of the four quaternion components q0..q3.
-    pub const QUAT: usize = 6;
-    pub const NORTH: usize = 10;
-    pub const EAST: usize = 11;
-    pub const H: usize = 12;
+    pub const QUAT: usize = Slot::Q0.offset();
+    pub const NORTH: usize = Slot::North.offset();
+    pub const EAST: usize = Slot::East.offset();
+    pub const H: usize = Slot::Altitude.offset();
     /// First of the five unsteady states.
-    pub const ETA: usize = 13;
+    pub const ETA: usize = Slot::EtaTrue.offset();
     /// First of the seven actuator positions.
-    pub const DELTA: usize = 18;
+    pub const DELTA: usize = Slot::Delta.offset();
+    const _: () = assert!(
+        Slot::Q3.offset() == QUAT + 3
+            && Slot::EtaTrue.len() == super::N_ETA
+            && Slot::Delta.len() == super::N_ACT
+    );
 }
 
-/// Names (with units) of the plant state entries, in vector order.
-pub const STATE_NAMES: [&str; N_PLANT] = [
-    "vt_m_s",
-    "alpha_rad",
-    "beta_rad",
-    "p_rad_s",
-    "q_rad_s",
-    "r_rad_s",
-    "q0",
-    "q1",
-    "q2",
-    "q3",
-    "north_m",
-    "east_m",
-    "h_m",
-    "eta_y",
-    "eta_z",
-    "eta_l",
-    "eta_m",
-    "eta_n",
-    "da_rad",
-    "de_rad",
-    "dr_rad",
-    "dyl_rad",
-    "dyr_rad",
-    "dzl_rad",
-    "dzr_rad",
-];
+/// Names (with units) of the plant state entries, in vector order (from the registry).
+pub const STATE_NAMES: [&str; N_PLANT] = crate::registry::first_state_names();
 
 /// Named view of the plant state (SI, radians).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -39,9 +39,23 @@ fn set(v: &mut Vec<f64>, src: &[f64]) {
     v.extend_from_slice(src);
 }
 
+/// Refill a `float` field (a derived signal, MODEL.md §7 precision rule) from doubles.
 #[inline]
-fn deg(x: f64) -> f64 {
-    x.to_degrees()
+fn set_f32(v: &mut Vec<f32>, src: &[f64]) {
+    v.clear();
+    v.extend(src.iter().map(|&x| x as f32));
+}
+
+/// Single-precision value of a derived signal.
+#[inline]
+fn f(x: f64) -> f32 {
+    x as f32
+}
+
+/// Degrees, single precision (human-facing copies and derived signals).
+#[inline]
+fn deg(x: f64) -> f32 {
+    x.to_degrees() as f32
 }
 
 /// Per-actuator saturation tests of MODEL.md §9 at one sample: (magnitude, rate).
@@ -134,118 +148,97 @@ impl StepMessages {
     ) {
         let x = &frame.plant_state;
         let e = &frame.plant;
-        let [ps, qs, rs] = e.omega_s;
         let s = &mut self.plant_state;
-        s.t_s = frame.t_s;
         s.vt_m_s = x.vt;
-        s.alpha_deg = deg(x.alpha);
         s.alpha_rad = x.alpha;
-        s.beta_deg = deg(x.beta);
         s.beta_rad = x.beta;
-        s.p_deg_s = deg(x.p);
-        s.q_deg_s = deg(x.q);
-        s.r_deg_s = deg(x.r);
         s.p_rad_s = x.p;
         s.q_rad_s = x.q;
         s.r_rad_s = x.r;
-        s.ps_deg_s = deg(ps);
-        s.qs_deg_s = deg(qs);
-        s.rs_deg_s = deg(rs);
-        s.ps_rad_s = ps;
-        s.qs_rad_s = qs;
-        s.rs_rad_s = rs;
-        [s.ps_dot_rad_s2, s.qs_dot_rad_s2, s.rs_dot_rad_s2] = e.omega_s_dot;
-        s.phi_deg = deg(e.euler[0]);
-        s.theta_deg = deg(e.euler[1]);
-        s.psi_deg = deg(e.euler[2]);
         [s.q0, s.q1, s.q2, s.q3] = x.quat;
         s.north_m = x.north;
         s.east_m = x.east;
         s.altitude_m = x.h;
-        [s.north_dot_m_s, s.east_dot_m_s, s.down_dot_m_s] = e.ned_velocity;
-        s.vt_dot_m_s2 = e.dx.vt;
+        s.alpha_deg = deg(x.alpha);
+        s.beta_deg = deg(x.beta);
+        s.ps_deg_s = deg(e.omega_s[0]);
+        [s.ps_dot_rad_s2, s.qs_dot_rad_s2, s.rs_dot_rad_s2] = e.omega_s_dot.map(f);
+        s.vt_dot_m_s2 = f(e.dx.vt);
         s.alpha_dot_deg_s = deg(e.dx.alpha);
         s.beta_dot_deg_s = deg(e.dx.beta);
-        s.altitude_dot_m_s = e.dx.h;
-        s.mach = e.mach;
-        s.qbar_pa = e.qbar;
-        s.density_kg_m3 = e.air.density_kg_m3;
-        s.temperature_k = e.air.temperature_k;
-        s.speed_of_sound_m_s = e.air.speed_of_sound_m_s;
-        s.load_factor = e.load_factor;
+        s.mach = f(e.mach);
+        s.qbar_pa = f(e.qbar);
+        s.density_kg_m3 = f(e.air.density_kg_m3);
+        s.temperature_k = f(e.air.temperature_k);
+        s.speed_of_sound_m_s = f(e.air.speed_of_sound_m_s);
+        s.load_factor = f(e.load_factor);
         s.gamma_deg = deg(e.gamma);
         s.chi_deg = deg(e.chi);
 
         let a = &mut self.plant_aero;
-        [a.cx, a.cy, a.cz, a.cl, a.cm, a.cn] = e.coeffs;
-        let n = &e.aero.bar;
-        a.cx_bar = n.cx;
-        a.cy_bar = n.cy;
-        a.cz_bar = n.cz;
-        a.cl_bar = n.cl;
-        a.cm_bar = n.cm;
-        a.cn_bar = n.cn;
-        let c = &e.aero.control;
-        a.cy_da_per_rad = c.cy_da;
-        a.cy_dr_per_rad = c.cy_dr;
-        a.cz_de_per_rad = c.cz_de;
-        a.cl_da_per_rad = c.cl_da;
-        a.cl_dr_per_rad = c.cl_dr;
-        a.cm_de_per_rad = c.cm_de;
-        a.cn_da_per_rad = c.cn_da;
-        a.cn_dr_per_rad = c.cn_dr;
-        a.cx_da_per_rad = c.cx_da;
-        a.cx_de_per_rad = c.cx_de;
-        a.cx_dr_per_rad = c.cx_dr;
-        a.cy_de_per_rad = c.cy_de;
-        a.cz_da_per_rad = c.cz_da;
-        a.cz_dr_per_rad = c.cz_dr;
-        a.cl_de_per_rad = c.cl_de;
-        a.cm_da_per_rad = c.cm_da;
-        a.cm_dr_per_rad = c.cm_dr;
-        a.cn_de_per_rad = c.cn_de;
-        a.outside_tables_flags = u32::from(e.aero.exit.0);
-        set(&mut a.unsteady_a_per_rad, &e.unsteady.a);
-        a.unsteady_b_per_s = e.unsteady.b;
         set(&mut a.true_eta, &x.eta);
         set(&mut a.true_theta1, truth.theta1().as_slice());
         set(&mut a.true_theta2, truth.theta2().as_slice());
-        set(&mut a.true_eta_dot_per_s, &e.dx.eta);
-        a.qs_n = e.qs_n;
-        set(&mut a.aero_force_n, e.aero_force.as_slice());
-        set(&mut a.aero_moment_nm, e.aero_moment.as_slice());
-        set(&mut a.gravity_force_n, e.gravity_force.as_slice());
+        [a.cx, a.cy, a.cz, a.cl, a.cm, a.cn] = e.coeffs.map(f);
+        let n = &e.aero.bar;
+        [a.cx_bar, a.cy_bar, a.cz_bar, a.cl_bar, a.cm_bar, a.cn_bar] =
+            [n.cx, n.cy, n.cz, n.cl, n.cm, n.cn].map(f);
+        let c = &e.aero.control;
+        [
+            a.cy_da_per_rad,
+            a.cy_dr_per_rad,
+            a.cz_de_per_rad,
+            a.cl_da_per_rad,
+            a.cl_dr_per_rad,
+            a.cm_de_per_rad,
+            a.cn_da_per_rad,
+            a.cn_dr_per_rad,
+        ] = [
+            c.cy_da, c.cy_dr, c.cz_de, c.cl_da, c.cl_dr, c.cm_de, c.cn_da, c.cn_dr,
+        ]
+        .map(f);
+        [
+            a.cx_da_per_rad,
+            a.cx_de_per_rad,
+            a.cx_dr_per_rad,
+            a.cy_de_per_rad,
+            a.cz_da_per_rad,
+            a.cz_dr_per_rad,
+            a.cl_de_per_rad,
+            a.cm_da_per_rad,
+            a.cm_dr_per_rad,
+            a.cn_de_per_rad,
+        ] = [
+            c.cx_da, c.cx_de, c.cx_dr, c.cy_de, c.cz_da, c.cz_dr, c.cl_de, c.cm_da, c.cm_dr,
+            c.cn_de,
+        ]
+        .map(f);
+        a.outside_tables_flags = u32::from(e.aero.exit.0);
+        set_f32(&mut a.unsteady_a_per_rad, &e.unsteady.a);
+        a.unsteady_b_per_s = f(e.unsteady.b);
+        set_f32(&mut a.true_eta_dot_per_s, &e.dx.eta);
+        set_f32(&mut a.gravity_force_n, e.gravity_force.as_slice());
 
         let c = &frame.control;
         for (i, slot) in actuator_slots(&mut self.plant_actuators)
             .into_iter()
             .enumerate()
         {
-            slot.u_d_deg = deg(c.u_d[i]);
-            slot.u_d_rad = c.u_d[i];
-            slot.u_c_deg = deg(c.u_c[i]);
             slot.u_c_rad = c.u_c[i];
-            slot.u_c_dot_deg_s = deg(c.u_c_dot[i]);
-            slot.position_deg = deg(x.delta[i]);
-            slot.position_rad = x.delta[i];
-            slot.rate_deg_s = deg(e.dx.delta[i]);
             slot.u_c_dot_rad_s = c.u_c_dot[i];
-            slot.rate_rad_s = e.dx.delta[i];
+            slot.position_rad = x.delta[i];
+            slot.position_deg = deg(x.delta[i]);
+            slot.u_d_rad = f(c.u_d[i]);
+            slot.rate_deg_s = deg(e.dx.delta[i]);
             slot.mag_limit_deg = deg(af.act_mag_limit[i]);
             slot.rate_limit_deg_s = deg(af.act_rate_limit[i]);
             (slot.mag_saturated, slot.rate_saturated) = flags[i];
         }
 
         let p = &mut self.plant_propulsion;
-        let thrust = frame.scheduled.thrust_n;
-        p.thrust_per_engine_n = thrust;
-        p.thrust_total_n = 2.0 * thrust;
-        set(&mut p.thrust_force_n, e.thrust_force.as_slice());
-        set(&mut p.thrust_moment_nm, e.thrust_moment.as_slice());
-        p.dyl_deg = deg(x.delta[3]);
-        p.dyr_deg = deg(x.delta[4]);
-        p.dzl_deg = deg(x.delta[5]);
-        p.dzr_deg = deg(x.delta[6]);
+        p.thrust_per_engine_n = f(frame.scheduled.thrust_n);
+        set_f32(&mut p.thrust_force_n, e.thrust_force.as_slice());
+        set_f32(&mut p.thrust_moment_nm, e.thrust_moment.as_slice());
     }
 
     fn fill_control(&mut self, frame: &Frame, af: &Airframe) {
@@ -254,104 +247,88 @@ impl StepMessages {
         let xc = &frame.state[N_PLANT..];
 
         let r = &mut self.reference;
-        r.alpha_cmd_deg = deg(cmd.alpha_d);
-        r.beta_cmd_deg = deg(cmd.beta_d);
-        r.ps_cmd_deg_s = deg(cmd.ps_d);
-        r.alpha_cmd_rad = cmd.alpha_d;
-        r.beta_cmd_rad = cmd.beta_d;
-        r.ps_cmd_rad_s = cmd.ps_d;
-        r.thrust_cmd_n = frame.scheduled.thrust_n;
-        r.alpha_ref_deg = deg(c.sigma_r[0]);
-        r.beta_ref_deg = deg(c.sigma_r[1]);
-        r.ps_ref_deg_s = deg(c.ps_r);
         set(&mut r.sigma_r_rad, c.sigma_r.as_slice());
         set(&mut r.sigma_r_dot_rad_s, c.sigma_r_dot.as_slice());
         r.ps_r_rad_s = c.ps_r;
         r.ps_r_dot_rad_s2 = c.ps_r_dot;
-        set(&mut r.omega_bar_d_rad_s, c.omega_bar_d.as_slice());
         set(&mut r.omega_bar_r_rad_s, c.omega_bar_r.as_slice());
         set(&mut r.omega_bar_r_dot_rad_s2, c.omega_bar_r_dot.as_slice());
-        r.qs_d_deg_s = deg(c.omega_bar_d[0]);
-        r.rs_d_deg_s = deg(c.omega_bar_d[1]);
-        r.qs_r_deg_s = deg(c.omega_bar_r[0]);
-        r.rs_r_deg_s = deg(c.omega_bar_r[1]);
+        set_f32(&mut r.omega_bar_d_rad_s, c.omega_bar_d.as_slice());
+        r.alpha_cmd_deg = deg(cmd.alpha_d);
+        r.beta_cmd_deg = deg(cmd.beta_d);
+        r.ps_cmd_deg_s = deg(cmd.ps_d);
+        r.alpha_ref_deg = deg(c.sigma_r[0]);
+        r.beta_ref_deg = deg(c.sigma_r[1]);
+        r.ps_ref_deg_s = deg(c.ps_r);
 
         let o = &mut self.observer;
         set(&mut o.sigma_hat_rad, &xc[SIGMA_HAT..SIGMA_HAT + 2]);
         set(&mut o.omega_hat_rad_s, &xc[OMEGA_HAT..OMEGA_HAT + 3]);
-        set(&mut o.z1_rad, c.z1.as_slice());
-        set(&mut o.z2_rad_s, c.z2.as_slice());
-        set(&mut o.eta_hat, c.eta_hat.as_slice());
-        set(&mut o.eta_hat_used, c.eta_hat_used.as_slice());
         set(&mut o.phi0, &xc[PHI0..PHI0 + 5]);
         set(&mut o.wbar1, &xc[WBAR..WBAR + 10]);
         set(&mut o.wbar2, &xc[WBAR + 10..WBAR + 25]);
         set(&mut o.wbar1_dot, c.wbar1_dot.as_slice());
         set(&mut o.wbar2_dot, c.wbar2_dot.as_slice());
+        set_f32(&mut o.z1_rad, c.z1.as_slice());
+        set_f32(&mut o.z2_rad_s, c.z2.as_slice());
+        set_f32(&mut o.eta_hat, c.eta_hat.as_slice());
+        set_f32(&mut o.eta_hat_used, c.eta_hat_used.as_slice());
 
         let est = &mut self.estimator;
-        set(&mut est.theta1_hat, c.theta1_hat.as_slice());
-        set(&mut est.theta2_hat, c.theta2_hat.as_slice());
         set(&mut est.phi1, &xc[PHI1..PHI1 + 3]);
         set(&mut est.phi2, &xc[PHI2..PHI2 + 3]);
+        set_f32(&mut est.theta1_hat, c.theta1_hat.as_slice());
+        set_f32(&mut est.theta2_hat, c.theta2_hat.as_slice());
 
         let b = &mut self.backstepping;
-        set(&mut b.e1_rad, c.e1.as_slice());
-        set(&mut b.e2_rad_s, c.e2.as_slice());
         set(&mut b.xi1_rad, c.xi1.as_slice());
         set(&mut b.xi2_rad_s, c.xi2.as_slice());
-        set(&mut b.eps1_rad, c.eps1.as_slice());
-        set(&mut b.eps2_rad_s, c.eps2.as_slice());
-        set(&mut b.v_rad_s2, c.v.as_slice());
+        set_f32(&mut b.e1_rad, c.e1.as_slice());
+        set_f32(&mut b.e2_rad_s, c.e2.as_slice());
+        set_f32(&mut b.eps1_rad, c.eps1.as_slice());
+        set_f32(&mut b.eps2_rad_s, c.eps2.as_slice());
+        set_f32(&mut b.v_rad_s2, c.v.as_slice());
         let eff = MomentEffectiveness::new(
             af,
             frame.plant.qs_n,
             frame.scheduled.thrust_n,
             &frame.plant.aero.control,
         );
-        [b.lc_nm, b.mc_nm, b.nc_nm] = eff.moments(&c.u_c);
-        set(&mut b.moment_ud_nm, &eff.moments(&c.u_d));
-        b.surface_weight = c.w_s;
-        set(&mut b.f1, c.model.f1.as_slice());
-        set(&mut b.f2, c.model.f2.as_slice());
-        b.alpha_error_deg = deg(frame.plant_state.alpha - c.sigma_r[0]);
-        b.beta_error_deg = deg(frame.plant_state.beta - c.sigma_r[1]);
-        b.ps_error_deg_s = deg(frame.plant.omega_s[0] - c.ps_r);
+        [b.lc_nm, b.mc_nm, b.nc_nm] = eff.moments(&c.u_c).map(f);
+        set_f32(&mut b.moment_ud_nm, &eff.moments(&c.u_d));
+        b.surface_weight = f(c.w_s);
+        set_f32(&mut b.f1, c.model.f1.as_slice());
+        set_f32(&mut b.f2, c.model.f2.as_slice());
 
         let m = &frame.manifold;
         let mm = &mut self.manifold;
-        mm.w_eta_tilde_norm = m.r_w;
-        mm.r_w1_rad_s = m.r_w1;
-        mm.r_w2_rad_s2 = m.r_w2;
-        mm.r_d1_rad_s = m.r_d1;
-        mm.r_d2_rad_s2 = m.r_d2;
-        set(&mut mm.w1_eta_tilde_rad_s, m.w1_eta_tilde.as_slice());
-        set(&mut mm.w2_eta_tilde_rad_s2, m.w2_eta_tilde.as_slice());
-        set(&mut mm.d1_theta1_tilde_rad_s, m.d1_theta1_tilde.as_slice());
-        set(&mut mm.d2_theta2_tilde_rad_s2, m.d2_theta2_tilde.as_slice());
-        set(&mut mm.eta_tilde, m.eta_tilde.as_slice());
-        set(&mut mm.theta1_tilde, m.theta1_tilde.as_slice());
-        set(&mut mm.theta2_tilde, m.theta2_tilde.as_slice());
         mm.r_w1_deg_s = deg(m.r_w1);
         mm.r_w2_deg_s2 = deg(m.r_w2);
         mm.r_d1_deg_s = deg(m.r_d1);
         mm.r_d2_deg_s2 = deg(m.r_d2);
         mm.on_manifold = on_manifold(frame);
+        set_f32(&mut mm.w1_eta_tilde_rad_s, m.w1_eta_tilde.as_slice());
+        set_f32(&mut mm.w2_eta_tilde_rad_s2, m.w2_eta_tilde.as_slice());
+        set_f32(&mut mm.d1_theta1_tilde_rad_s, m.d1_theta1_tilde.as_slice());
+        set_f32(&mut mm.d2_theta2_tilde_rad_s2, m.d2_theta2_tilde.as_slice());
+        set_f32(&mut mm.eta_tilde, m.eta_tilde.as_slice());
+        set_f32(&mut mm.theta1_tilde, m.theta1_tilde.as_slice());
+        set_f32(&mut mm.theta2_tilde, m.theta2_tilde.as_slice());
     }
 
     fn fill_metrics(&mut self, r: &MetricReport, flags: &[(bool, bool); N_ACT]) {
         let m = &mut self.metrics;
         m.samples = r.samples;
-        m.rmse_deg = r.rmse_deg;
-        m.rmse_alpha_deg = r.rmse_alpha_deg;
-        m.rmse_beta_deg = r.rmse_beta_deg;
-        m.rmse_ps_deg_s = r.rmse_ps_dps;
-        m.max_error_deg = r.max_error_deg;
-        m.max_alpha_error_deg = r.max_alpha_error_deg;
-        m.ec_j = r.ec_j;
-        m.ec_ud_j = r.ec_ud_j;
-        m.manifold_time_s = r.manifold_time_s;
-        m.time_outside_tables_s = r.time_outside_tables_s;
+        m.rmse_deg = f(r.rmse_deg);
+        m.rmse_alpha_deg = f(r.rmse_alpha_deg);
+        m.rmse_beta_deg = f(r.rmse_beta_deg);
+        m.rmse_ps_deg_s = f(r.rmse_ps_dps);
+        m.max_error_deg = f(r.max_error_deg);
+        m.max_alpha_error_deg = f(r.max_alpha_error_deg);
+        m.ec_j = f(r.ec_j);
+        m.ec_ud_j = f(r.ec_ud_j);
+        m.manifold_time_s = r.manifold_time_s.map(f);
+        m.time_outside_tables_s = f(r.time_outside_tables_s);
         for (i, (slot, (_, a))) in saturation_slots(m)
             .into_iter()
             .zip(r.actuators.entries())
@@ -359,9 +336,9 @@ impl StepMessages {
         {
             (slot.at_magnitude_limit, slot.at_rate_limit) = flags[i];
             slot.episodes = a.sat_episodes;
-            slot.mag_sat_fraction = a.mag_sat_fraction;
-            slot.rate_sat_fraction = a.rate_sat_fraction;
-            slot.longest_sat_s = a.longest_sat_s;
+            slot.mag_sat_fraction = f(a.mag_sat_fraction);
+            slot.rate_sat_fraction = f(a.rate_sat_fraction);
+            slot.longest_sat_s = f(a.longest_sat_s);
         }
     }
 
@@ -373,12 +350,15 @@ impl StepMessages {
             t.parent_frame_id.push_str(WORLD_FRAME);
             t.child_frame_id.push_str(AIRCRAFT_FRAME);
         }
+        // The 3D panel's pose: Foxglove's schema holds doubles; the values are rounded to single
+        // precision (a display copy of the states, which /plant/state holds bit for bit).
+        let r = |v: f64| f64::from(f(v));
         t.translation = Some(fg::Vector3 {
-            x: x.east,
-            y: x.north,
-            z: x.h,
+            x: r(x.east),
+            y: r(x.north),
+            z: r(x.h),
         });
-        let [w, qx, qy, qz] = enu_flu_quaternion(&x.quat);
+        let [w, qx, qy, qz] = enu_flu_quaternion(&x.quat).map(r);
         t.rotation = Some(fg::Quaternion {
             x: qx,
             y: qy,

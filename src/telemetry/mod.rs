@@ -9,7 +9,8 @@
 //!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
 //!   transforms, a scene, log events).
 //!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
-//!   the first error from it, and a failed file is removed.
+//!   the first error from it, and a failed file is removed. [`background`] runs the sink on a
+//!   second thread (`run --mcap`), writing the same bytes.
 //! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
 //!   or recovering what a truncated file holds; [`export`] — message paths and CSV, streamed;
 //!   [`recover`] — a valid, indexed file from a truncated or damaged one.
@@ -33,6 +34,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod background;
 pub mod convert;
 pub mod error;
 pub mod export;
@@ -44,6 +46,7 @@ pub mod topics;
 pub mod trace;
 pub mod writer;
 
+pub use background::BackgroundSink;
 pub use error::TelemetryError;
 pub use provenance::Provenance;
-pub use writer::{McapOptions, McapSink, RunEnd, WriteSummary};
+pub use writer::{ChannelSink, McapOptions, McapSink, RunEnd, WriteSummary};

@@ -17,162 +17,87 @@ pub struct TopicInfo {
     pub every_step: bool,
 }
 
-pub const PLANT_STATE: &str = "/plant/state";
-pub const PLANT_AERO: &str = "/plant/aero";
-pub const PLANT_ACTUATORS: &str = "/plant/actuators";
-pub const PLANT_PROPULSION: &str = "/plant/propulsion";
-pub const REFERENCE: &str = "/reference";
-pub const CONTROL_OBSERVER: &str = "/control/observer";
-pub const CONTROL_ESTIMATOR: &str = "/control/estimator";
-pub const CONTROL_BACKSTEPPING: &str = "/control/backstepping";
-pub const CONTROL_MANIFOLD: &str = "/control/manifold";
-pub const METRICS: &str = "/metrics";
+pub use crate::registry::Topic;
+
+pub const PLANT_STATE: &str = Topic::PlantState.name();
+pub const PLANT_AERO: &str = Topic::PlantAero.name();
+pub const PLANT_ACTUATORS: &str = Topic::PlantActuators.name();
+pub const PLANT_PROPULSION: &str = Topic::PlantPropulsion.name();
+pub const REFERENCE: &str = Topic::Reference.name();
+pub const CONTROL_OBSERVER: &str = Topic::ControlObserver.name();
+pub const CONTROL_ESTIMATOR: &str = Topic::ControlEstimator.name();
+pub const CONTROL_BACKSTEPPING: &str = Topic::ControlBackstepping.name();
+pub const CONTROL_MANIFOLD: &str = Topic::ControlManifold.name();
+pub const METRICS: &str = Topic::Metrics.name();
 /// `foxglove.FrameTransform` world → aircraft, every step.
-pub const TF: &str = "/tf";
+pub const TF: &str = Topic::Tf.name();
 /// `foxglove.SceneUpdate`: the aircraft shape (once) and the flight path (2 Hz).
-pub const SCENE: &str = "/scene";
+pub const SCENE: &str = Topic::Scene.name();
 /// `foxglove.Log`: events and the end-of-run record.
-pub const LOG: &str = "/log";
+pub const LOG: &str = Topic::Log.name();
 
 /// Number of topics logged at every integration step.
-pub const N_STEP_TOPICS: usize = 11;
-
-fn ours(topic: &'static str, schema_name: &'static str, fds: &'static [u8]) -> TopicInfo {
-    TopicInfo {
-        topic,
-        schema_name,
-        descriptor_set: Cow::Borrowed(fds),
-        every_step: true,
+pub const N_STEP_TOPICS: usize = {
+    let mut n = 0;
+    let mut k = 0;
+    while k < Topic::ALL.len() {
+        if Topic::ALL[k].every_step() {
+            n += 1;
+        }
+        k += 1;
     }
+    n
+};
+
+fn ours(fds: &'static [u8]) -> Cow<'static, [u8]> {
+    Cow::Borrowed(fds)
 }
 
-fn foxglove_topic<T: foxglove::Encode>(
-    topic: &'static str,
-    schema_name: &'static str,
-    every_step: bool,
-) -> TopicInfo {
-    // The crate ships the schema of every well-known type; the name check pins the exact name.
-    let data = T::get_schema()
+/// The descriptor set Foxglove's crate ships for a well-known type; the name check pins it.
+fn foxglove_schema<T: foxglove::Encode>(schema_name: &str) -> Cow<'static, [u8]> {
+    T::get_schema()
         .filter(|s| s.name == schema_name && s.encoding == "protobuf")
-        .map_or(Cow::Borrowed(&[][..]), |s| s.data);
-    TopicInfo {
-        topic,
-        schema_name,
-        descriptor_set: data,
-        every_step,
+        .map_or(Cow::Borrowed(&[][..]), |s| s.data)
+}
+
+/// The binary FileDescriptorSet of a topic's schema.
+pub fn descriptor_set(topic: Topic) -> Cow<'static, [u8]> {
+    use foxglove::messages as fg;
+    let name = topic.schema_name();
+    match topic {
+        Topic::PlantState => ours(proto::PLANT_STATE_FDS),
+        Topic::PlantAero => ours(proto::PLANT_AERO_FDS),
+        Topic::PlantActuators => ours(proto::PLANT_ACTUATORS_FDS),
+        Topic::PlantPropulsion => ours(proto::PLANT_PROPULSION_FDS),
+        Topic::Reference => ours(proto::REFERENCE_FDS),
+        Topic::ControlObserver => ours(proto::OBSERVER_FDS),
+        Topic::ControlEstimator => ours(proto::ESTIMATOR_FDS),
+        Topic::ControlBackstepping => ours(proto::BACKSTEPPING_FDS),
+        Topic::ControlManifold => ours(proto::MANIFOLD_FDS),
+        Topic::Metrics => ours(proto::RUNNING_METRICS_FDS),
+        Topic::Tf => foxglove_schema::<fg::FrameTransform>(name),
+        Topic::Scene => foxglove_schema::<fg::SceneUpdate>(name),
+        Topic::Log => foxglove_schema::<fg::Log>(name),
     }
 }
 
-/// All topics in channel order: the per-step topics first, then `/scene` and `/log`.
+/// All topics in channel order ([`Topic::ALL`]): the per-step topics first, then `/scene` and
+/// `/log`.
 pub fn all() -> Vec<TopicInfo> {
-    vec![
-        ours(
-            PLANT_STATE,
-            "flightbench.v1.PlantState",
-            proto::PLANT_STATE_FDS,
-        ),
-        ours(
-            PLANT_AERO,
-            "flightbench.v1.PlantAero",
-            proto::PLANT_AERO_FDS,
-        ),
-        ours(
-            PLANT_ACTUATORS,
-            "flightbench.v1.PlantActuators",
-            proto::PLANT_ACTUATORS_FDS,
-        ),
-        ours(
-            PLANT_PROPULSION,
-            "flightbench.v1.PlantPropulsion",
-            proto::PLANT_PROPULSION_FDS,
-        ),
-        ours(REFERENCE, "flightbench.v1.Reference", proto::REFERENCE_FDS),
-        ours(
-            CONTROL_OBSERVER,
-            "flightbench.v1.Observer",
-            proto::OBSERVER_FDS,
-        ),
-        ours(
-            CONTROL_ESTIMATOR,
-            "flightbench.v1.Estimator",
-            proto::ESTIMATOR_FDS,
-        ),
-        ours(
-            CONTROL_BACKSTEPPING,
-            "flightbench.v1.Backstepping",
-            proto::BACKSTEPPING_FDS,
-        ),
-        ours(
-            CONTROL_MANIFOLD,
-            "flightbench.v1.Manifold",
-            proto::MANIFOLD_FDS,
-        ),
-        ours(
-            METRICS,
-            "flightbench.v1.RunningMetrics",
-            proto::RUNNING_METRICS_FDS,
-        ),
-        foxglove_topic::<foxglove::messages::FrameTransform>(TF, "foxglove.FrameTransform", true),
-        foxglove_topic::<foxglove::messages::SceneUpdate>(SCENE, "foxglove.SceneUpdate", false),
-        foxglove_topic::<foxglove::messages::Log>(LOG, "foxglove.Log", false),
-    ]
+    Topic::ALL
+        .iter()
+        .map(|&t| TopicInfo {
+            topic: t.name(),
+            schema_name: t.schema_name(),
+            descriptor_set: descriptor_set(t),
+            every_step: t.every_step(),
+        })
+        .collect()
 }
 
 /// The message path of every state of the closed-loop state vector (MODEL.md §7), in vector
-/// order: plant states 0–24, then the controller's 95 (`control::layout`). Each path's logged
-/// value is the state itself, in SI units, bit for bit.
+/// order: plant states 0–24, then the controller's 95 — from the signal registry. Each path's
+/// logged value is the state itself, in SI units, bit for bit.
 pub fn state_vector_paths() -> Vec<String> {
-    use crate::model::airframe::ACTUATOR_NAMES as ACTUATORS;
-    fn push_n(p: &mut Vec<String>, base: &str, n: usize) {
-        for i in 0..n {
-            p.push(format!("{base}[{i}]"));
-        }
-    }
-    let mut p: Vec<String> = Vec::with_capacity(crate::sim::closed_loop::N_CLOSED);
-    for f in [
-        "vt_m_s",
-        "alpha_rad",
-        "beta_rad",
-        "p_rad_s",
-        "q_rad_s",
-        "r_rad_s",
-        "q0",
-        "q1",
-        "q2",
-        "q3",
-        "north_m",
-        "east_m",
-        "altitude_m",
-    ] {
-        p.push(format!("{PLANT_STATE}.{f}"));
-    }
-    push_n(&mut p, &format!("{PLANT_AERO}.true_eta"), 5);
-    for a in ACTUATORS {
-        p.push(format!("{PLANT_ACTUATORS}.{a}.position_rad"));
-    }
-    let obs = CONTROL_OBSERVER;
-    push_n(&mut p, &format!("{obs}.sigma_hat_rad"), 2);
-    push_n(&mut p, &format!("{obs}.omega_hat_rad_s"), 3);
-    push_n(&mut p, &format!("{obs}.phi0"), 5);
-    push_n(&mut p, &format!("{obs}.wbar1"), 10);
-    push_n(&mut p, &format!("{obs}.wbar2"), 15);
-    push_n(&mut p, &format!("{obs}.wbar1_dot"), 10);
-    push_n(&mut p, &format!("{obs}.wbar2_dot"), 15);
-    push_n(&mut p, &format!("{CONTROL_ESTIMATOR}.phi1"), 3);
-    push_n(&mut p, &format!("{CONTROL_ESTIMATOR}.phi2"), 3);
-    push_n(&mut p, &format!("{REFERENCE}.omega_bar_r_rad_s"), 2);
-    push_n(&mut p, &format!("{REFERENCE}.omega_bar_r_dot_rad_s2"), 2);
-    for a in ACTUATORS {
-        p.push(format!("{PLANT_ACTUATORS}.{a}.u_c_rad"));
-    }
-    for a in ACTUATORS {
-        p.push(format!("{PLANT_ACTUATORS}.{a}.u_c_dot_rad_s"));
-    }
-    push_n(&mut p, &format!("{CONTROL_BACKSTEPPING}.xi1_rad"), 2);
-    push_n(&mut p, &format!("{CONTROL_BACKSTEPPING}.xi2_rad_s"), 3);
-    push_n(&mut p, &format!("{REFERENCE}.sigma_r_rad"), 2);
-    p.push(format!("{REFERENCE}.ps_r_rad_s"));
-    push_n(&mut p, &format!("{REFERENCE}.sigma_r_dot_rad_s"), 2);
-    p.push(format!("{REFERENCE}.ps_r_dot_rad_s2"));
-    p
+    crate::registry::state_vector_paths()
 }

@@ -22,7 +22,7 @@ use super::error::TelemetryError;
 use super::provenance::{
     Provenance, AIRFRAME_ATTACHMENT, LOG_EVERY_STEPS_KEY, METADATA_NAME, SCENARIO_ATTACHMENT,
 };
-use super::topics::{self, TopicInfo};
+use super::topics::{self, Topic, TopicInfo};
 use crate::metrics::{MetricReport, Metrics};
 use crate::model::airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
 use crate::model::plant::Uncertainty;
@@ -152,6 +152,19 @@ impl<W: Seek> Seek for Guarded<W> {
         self.end = self.end.max(p);
         Ok(p)
     }
+}
+
+/// A receiver of the encoded messages of every channel, besides the MCAP file: the narrow
+/// interface between the bench's channels and a sink. Each call is one message of `topic`
+/// (its schema: [`topics::descriptor_set`]) at log time `log_time_ns`, protobuf-encoded; the
+/// calls come in the file's order. An error stops logging like a file error.
+pub trait ChannelSink {
+    fn message(
+        &mut self,
+        topic: Topic,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), TelemetryError>;
 }
 
 /// The temporary name a file is written under until it is complete: `NAME.PID.partial`
@@ -343,6 +356,8 @@ pub struct McapSink<W: Write + Seek> {
     channel_ids: Vec<u16>,
     sequences: Vec<u32>,
     buf: Vec<u8>,
+    /// Further receivers of every encoded message (one set of channels, several sinks).
+    extra: Vec<Box<dyn ChannelSink + Send>>,
     messages: StepMessages,
     metrics: Metrics,
     report: Option<MetricReport>,
@@ -511,6 +526,7 @@ impl<W: Write + Seek> McapSink<W> {
             channel_ids,
             sequences: vec![0; n],
             buf: Vec::with_capacity(4096),
+            extra: Vec::new(),
             messages: StepMessages::default(),
             metrics,
             report: None,
@@ -526,28 +542,38 @@ impl<W: Write + Seek> McapSink<W> {
             airframe: af,
         };
         let scene = convert::aircraft_scene(&sink.airframe, 0);
-        sink.write(topic_index::SCENE, 0, &scene)?;
+        sink.write(Topic::Scene, 0, &scene)?;
         Ok(sink)
     }
 
-    /// Encode `msg` into the reused buffer and write it on channel `index` at `ns`.
+    /// Encode `msg` into the reused buffer and hand the bytes to every channel sink: the file,
+    /// then any added with [`McapSink::add_channel_sink`].
     fn write<M: prost::Message>(
         &mut self,
-        index: usize,
+        topic: Topic,
         ns: u64,
         msg: &M,
     ) -> Result<(), TelemetryError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|source| TelemetryError::Encode {
+                topic: topic.name().to_string(),
+                source,
+            })?;
+        self.write_encoded(topic, ns)?;
+        for s in &mut self.extra {
+            s.message(topic, ns, &self.buf)?;
+        }
+        Ok(())
+    }
+
+    /// Write the encoded message in the buffer to the file's channel of `topic`.
+    fn write_encoded(&mut self, topic: Topic, ns: u64) -> Result<(), TelemetryError> {
         let writer = self.writer.as_mut().ok_or(TelemetryError::Finished)?;
         if let Some(e) = self.fault.error() {
             return Err(TelemetryError::io(&self.name, e));
         }
-        let topic = self.topics[index].topic;
-        self.buf.clear();
-        msg.encode(&mut self.buf)
-            .map_err(|source| TelemetryError::Encode {
-                topic: topic.to_string(),
-                source,
-            })?;
+        let index = topic.index();
         let sequence = self.sequences[index];
         self.sequences[index] = sequence.wrapping_add(1);
         writer
@@ -560,12 +586,18 @@ impl<W: Write + Seek> McapSink<W> {
                 },
                 &self.buf,
             )
-            .map_err(write_err(topic))
+            .map_err(write_err(topic.name()))
+    }
+
+    /// Send every message written from now on also to `sink` (e.g. a live view): the same
+    /// channels, the same encoded bytes, the same log times.
+    pub fn add_channel_sink(&mut self, sink: Box<dyn ChannelSink + Send>) {
+        self.extra.push(sink);
     }
 
     fn event(&mut self, ns: u64, level: Level, text: String) -> Result<(), TelemetryError> {
         let log = convert::log(ns, level, text);
-        self.write(topic_index::LOG, ns, &log)
+        self.write(Topic::Log, ns, &log)
     }
 
     /// Log one frame on every per-step topic, plus any events it starts or ends.
@@ -596,7 +628,7 @@ impl<W: Write + Seek> McapSink<W> {
         }
         if k.is_multiple_of(PATH_UPDATE_EVERY) && k > 0 {
             let scene = convert::flight_path_scene(&self.path, ns);
-            self.write(topic_index::SCENE, ns, &scene)?;
+            self.write(Topic::Scene, ns, &scene)?;
         }
         Ok(())
     }
@@ -614,18 +646,17 @@ impl<W: Write + Seek> McapSink<W> {
     }
 
     fn write_step(&mut self, ns: u64, m: &StepMessages) -> Result<(), TelemetryError> {
-        use topic_index::*;
-        self.write(PLANT_STATE, ns, &m.plant_state)?;
-        self.write(PLANT_AERO, ns, &m.plant_aero)?;
-        self.write(PLANT_ACTUATORS, ns, &m.plant_actuators)?;
-        self.write(PLANT_PROPULSION, ns, &m.plant_propulsion)?;
-        self.write(REFERENCE, ns, &m.reference)?;
-        self.write(CONTROL_OBSERVER, ns, &m.observer)?;
-        self.write(CONTROL_ESTIMATOR, ns, &m.estimator)?;
-        self.write(CONTROL_BACKSTEPPING, ns, &m.backstepping)?;
-        self.write(CONTROL_MANIFOLD, ns, &m.manifold)?;
-        self.write(METRICS, ns, &m.metrics)?;
-        self.write(TF, ns, &m.transform)
+        self.write(Topic::PlantState, ns, &m.plant_state)?;
+        self.write(Topic::PlantAero, ns, &m.plant_aero)?;
+        self.write(Topic::PlantActuators, ns, &m.plant_actuators)?;
+        self.write(Topic::PlantPropulsion, ns, &m.plant_propulsion)?;
+        self.write(Topic::Reference, ns, &m.reference)?;
+        self.write(Topic::ControlObserver, ns, &m.observer)?;
+        self.write(Topic::ControlEstimator, ns, &m.estimator)?;
+        self.write(Topic::ControlBackstepping, ns, &m.backstepping)?;
+        self.write(Topic::ControlManifold, ns, &m.manifold)?;
+        self.write(Topic::Metrics, ns, &m.metrics)?;
+        self.write(Topic::Tf, ns, &m.transform)
     }
 
     fn detect_events(&mut self, frame: &Frame, ns: u64) -> Result<(), TelemetryError> {
@@ -723,6 +754,11 @@ impl<W: Write + Seek> McapSink<W> {
         Ok(())
     }
 
+    /// The file's name in errors.
+    pub fn name(&self) -> &Path {
+        &self.name
+    }
+
     /// Frames logged so far.
     pub fn samples(&self) -> u64 {
         self.samples
@@ -754,7 +790,7 @@ impl<W: Write + Seek> McapSink<W> {
         };
         let scene = convert::flight_path_scene(&self.path, ns);
         let tail = self
-            .write(topic_index::SCENE, ns, &scene)
+            .write(Topic::Scene, ns, &scene)
             .and_then(|()| self.event(ns, level, text));
         let mut writer = self.writer.take().ok_or(TelemetryError::Finished)?;
         let summary = writer.finish().map_err(write_err("<summary>"));
@@ -833,21 +869,4 @@ fn empty_report() -> MetricReport {
         samples: 0,
         t_final_s: 0.0,
     }
-}
-
-/// Channel indexes in [`topics::all`] order.
-mod topic_index {
-    pub const PLANT_STATE: usize = 0;
-    pub const PLANT_AERO: usize = 1;
-    pub const PLANT_ACTUATORS: usize = 2;
-    pub const PLANT_PROPULSION: usize = 3;
-    pub const REFERENCE: usize = 4;
-    pub const CONTROL_OBSERVER: usize = 5;
-    pub const CONTROL_ESTIMATOR: usize = 6;
-    pub const CONTROL_BACKSTEPPING: usize = 7;
-    pub const CONTROL_MANIFOLD: usize = 8;
-    pub const METRICS: usize = 9;
-    pub const TF: usize = 10;
-    pub const SCENE: usize = 11;
-    pub const LOG: usize = 12;
 }
