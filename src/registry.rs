@@ -14,7 +14,7 @@
 //! of its topic's message with the right type, and every field of those messages is in the
 //! table (`tests/telemetry_registry.rs`, with a deliberately wrong schema that it rejects).
 //!
-//! Precision (MODEL.md §7, README "Telemetry"): states are `double`, bit for bit; derived
+//! Precision (README, "Telemetry"): states are `double`, bit for bit; derived
 //! (algebraic) signals are `float`; constants of the run are `double`; flags and counts are
 //! `bool` and unsigned integers.
 
@@ -24,8 +24,11 @@ use prost_reflect::{DescriptorPool, FieldDescriptor, Kind, MessageDescriptor};
 /// left/right, pitch nozzles left/right): the field names of every per-actuator message.
 pub const ACTUATORS: [&str; 7] = ["da", "de", "dr", "dyl", "dyr", "dzl", "dzr"];
 
-/// One value per actuator, by name (the shape of every per-actuator message and report).
+/// One value per actuator, keyed by the names of [`ACTUATORS`] (field order = state order,
+/// which is also alphabetical, so the JSON key order is deterministic either way): the shape of
+/// every per-actuator record (airframe actuator specs, saturation statistics).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PerActuator<T> {
     pub da: T,
     pub de: T,
@@ -37,7 +40,7 @@ pub struct PerActuator<T> {
 }
 
 impl<T> PerActuator<T> {
-    /// From an array in [`ACTUATORS`] order.
+    /// From values in state order (da, de, dr, dyl, dyr, dzl, dzr).
     pub fn from_array([da, de, dr, dyl, dyr, dzl, dzr]: [T; 7]) -> Self {
         Self {
             da,
@@ -50,33 +53,20 @@ impl<T> PerActuator<T> {
         }
     }
 
-    /// Into an array in [`ACTUATORS`] order.
-    pub fn into_array(self) -> [T; 7] {
-        let Self {
-            da,
-            de,
-            dr,
-            dyl,
-            dyr,
-            dzl,
-            dzr,
-        } = self;
-        [da, de, dr, dyl, dyr, dzl, dzr]
+    /// `(name, value)` pairs in state order.
+    pub fn entries(&self) -> [(&'static str, &T); 7] {
+        let v = [
+            &self.da, &self.de, &self.dr, &self.dyl, &self.dyr, &self.dzl, &self.dzr,
+        ];
+        std::array::from_fn(|i| (ACTUATORS[i], v[i]))
     }
 
-    /// `(name, value)` in [`ACTUATORS`] order.
-    pub fn entries(&self) -> [(&'static str, &T); 7] {
-        let Self {
-            da,
-            de,
-            dr,
-            dyl,
-            dyr,
-            dzl,
-            dzr,
-        } = self;
-        let v = [da, de, dr, dyl, dyr, dzl, dzr];
-        std::array::from_fn(|i| (ACTUATORS[i], v[i]))
+    /// The value of the actuator called `name`, if there is one.
+    pub fn get(&self, name: &str) -> Option<&T> {
+        self.entries()
+            .into_iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, v)| v)
     }
 }
 
@@ -223,7 +213,7 @@ macro_rules! registry {
             const LENS: &'static [usize] = &[$($slen),*];
 
             /// Number of states in the slot.
-            pub const fn len(self) -> usize {
+            pub const fn size(self) -> usize {
                 Self::LENS[self as usize]
             }
 
@@ -456,7 +446,7 @@ pub const N_STATES: usize = {
     let mut n = 0;
     let mut k = 0;
     while k < Slot::ALL.len() {
-        n += Slot::ALL[k].len();
+        n += Slot::ALL[k].size();
         k += 1;
     }
     n
@@ -654,11 +644,11 @@ mod tests {
         assert_eq!(state_vector_paths().len(), N_STATES);
         assert_eq!(state_names().len(), N_STATES);
         for s in Slot::ALL {
-            assert_eq!(s.names().len(), s.len(), "{s:?}");
+            assert_eq!(s.names().len(), s.size(), "{s:?}");
         }
         // Slots tile the vector without gaps.
         for w in Slot::ALL.windows(2) {
-            assert_eq!(w[0].offset() + w[0].len(), w[1].offset());
+            assert_eq!(w[0].offset() + w[0].size(), w[1].offset());
         }
     }
 
@@ -686,10 +676,12 @@ mod tests {
     }
 
     #[test]
-    fn per_actuator_arrays_keep_their_order() {
+    fn per_actuator_values_keep_the_registry_order() {
         let p = PerActuator::from_array([0, 1, 2, 3, 4, 5, 6]);
         assert_eq!(p.dyl, 3);
-        assert_eq!(p.into_array(), [0, 1, 2, 3, 4, 5, 6]);
-        assert_eq!(p.entries()[6], ("dzr", &6));
+        assert_eq!(p.get("dzl"), Some(&5));
+        for (i, (name, v)) in p.entries().into_iter().enumerate() {
+            assert_eq!((name, *v), (ACTUATORS[i], i));
+        }
     }
 }

@@ -142,20 +142,20 @@ impl Controller {
         let mut xc = [0.0; N_CTRL];
         let m = &meas.signals;
         let mf = regressors::evaluate_with(&self.airframe, m, meas.shared.as_ref());
-        xc[SIGMA_HAT] = m.alpha;
-        xc[SIGMA_HAT + 1] = m.beta;
-        for i in 0..3 {
-            xc[OMEGA_HAT + i] = mf.omega[i];
+        {
+            let mut x = StateViewMut::new(&mut xc);
+            x.set(Slot::SigmaHat, &[m.alpha, m.beta]);
+            x.set(Slot::OmegaHat, mf.omega.as_slice());
+            for (i, w) in x.slot(Slot::Wbar1).iter_mut().enumerate() {
+                *w = mf.w1[(i / 5, i % 5)];
+            }
+            for (i, w) in x.slot(Slot::Wbar2).iter_mut().enumerate() {
+                *w = mf.w2[(i / 5, i % 5)];
+            }
+            x.set(Slot::Uc, &m.delta);
+            // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
+            x.slot(Slot::SigmaR)[0] = m.alpha;
         }
-        for i in 0..10 {
-            xc[WBAR + i] = mf.w1[(i / 5, i % 5)];
-        }
-        for i in 0..15 {
-            xc[WBAR + 10 + i] = mf.w2[(i / 5, i % 5)];
-        }
-        xc[U_C..U_C + N_ACT].copy_from_slice(&m.delta);
-        // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
-        xc[REF] = m.alpha;
         let cfg = &self.config;
         let (th1, th2) = if cfg.compensate_parameters {
             (
@@ -167,19 +167,14 @@ impl Controller {
         };
         // theta1_hat(0): the CEA holds it as a state; the NCEA's phi1(0) = theta1_hat(0) −
         // gamma1 D1ᵀ eps1(0), with eps1(0) = 0 (sigma_r(0) = sigma(0), xi1(0) = 0).
-        for i in 0..3 {
-            xc[PHI1 + i] = th1[i];
-        }
+        StateViewMut::new(&mut xc).set(Slot::Phi1, th1.as_slice());
         if !self.uses_ii_observer() {
-            for i in 0..3 {
-                xc[PHI2 + i] = th2[i];
-            }
+            StateViewMut::new(&mut xc).set(Slot::Phi2, th2.as_slice());
         }
         // omega_bar_d(0) from theta1_hat(0) with eta_hat = 0 and e1 = 0; the virtual-control
         // filter starts at its input (A11).
         let sig = self.evaluate(meas, cmd, &xc, None);
-        xc[OMEGA_BAR_R] = sig.omega_bar_d[0];
-        xc[OMEGA_BAR_R + 1] = sig.omega_bar_d[1];
+        StateViewMut::new(&mut xc).set(Slot::OmegaBarR, sig.omega_bar_d.as_slice());
         if self.uses_ii_observer() && cfg.compensate_parameters {
             // eps2(0) ≠ 0 (the aircraft starts at omega_bar = 0, omega_bar_r(0) = omega_bar_d(0)),
             // so phi(0) = theta_hat(0) − Gamma D^T eps(0) makes theta_hat(0) exact (§5.7).
@@ -187,10 +182,9 @@ impl Controller {
             let g2 = Vector3::from(cfg.gamma2);
             let phi1 = th1 - cfg.gamma1 * mf.d1.transpose() * sig.eps1;
             let phi2 = th2 - g2.component_mul(&(mf.d2.transpose() * sig.eps2));
-            for i in 0..3 {
-                xc[PHI1 + i] = phi1[i];
-                xc[PHI2 + i] = phi2[i];
-            }
+            let mut x = StateViewMut::new(&mut xc);
+            x.set(Slot::Phi1, phi1.as_slice());
+            x.set(Slot::Phi2, phi2.as_slice());
         }
         xc
     }
@@ -295,11 +289,8 @@ impl Controller {
                 - k1.component_mul(&z1);
             let omega_hat_dot = mf.f2 + mf.w2 * eta_hat + mf.g2 * delta + mf.d2 * theta2_hat
                 - k2.component_mul(&z2);
-            dx[SIGMA_HAT] = sigma_hat_dot[0];
-            dx[SIGMA_HAT + 1] = sigma_hat_dot[1];
-            for i in 0..3 {
-                dx[OMEGA_HAT + i] = omega_hat_dot[i];
-            }
+            StateViewMut::new(dx).set(Slot::SigmaHat, sigma_hat_dot.as_slice());
+            StateViewMut::new(dx).set(Slot::OmegaHat, omega_hat_dot.as_slice());
 
             // Unsteady model known to the controller (§4.5): h(x) and B(sigma).
             let uc = unsteady::coefficients(m.alpha, &self.unsteady_model);
@@ -322,9 +313,7 @@ impl Controller {
                 // (54): eta_hat_dot = h − B eta_hat − Wᵀ z.
                 h - uc.b * eta_hat - mf.w1.transpose() * z1 - mf.w2.transpose() * z2
             };
-            for i in 0..N_ETA {
-                dx[PHI0 + i] = obs[i];
-            }
+            StateViewMut::new(dx).set(Slot::Phi0, obs.as_slice());
 
             // Regressor filter (14) on every element of W1 and W2 (only the NCEA uses it).
             if self.uses_ii_observer() {
@@ -361,33 +350,29 @@ impl Controller {
                         Vector3::from(cfg.gamma4).component_mul(&(mf.d2.transpose() * eps2)),
                     )
                 };
-                for i in 0..3 {
-                    dx[PHI1 + i] = p1[i];
-                    dx[PHI2 + i] = p2[i];
-                }
+                let mut d = StateViewMut::new(dx);
+                d.set(Slot::Phi1, p1.as_slice());
+                d.set(Slot::Phi2, p2.as_slice());
             }
 
             // Virtual-control command filter (§5.5).
             let vf = &cfg.virtual_filter;
             for i in 0..2 {
                 let (d, dd) = vf.derivative(omega_bar_r[i], omega_bar_r_dot[i], omega_bar_d[i]);
-                dx[OMEGA_BAR_R + i] = d;
-                dx[OMEGA_BAR_R_DOT + i] = dd;
+                StateViewMut::new(dx).slot(Slot::OmegaBarR)[i] = d;
+                StateViewMut::new(dx).slot(Slot::OmegaBarRDot)[i] = dd;
             }
 
             // Command filter (29).
             let (d, dd) = self.command_filter.derivative(&u_c, &u_c_dot, &u_d);
-            dx[U_C..U_C + N_ACT].copy_from_slice(&d);
-            dx[U_C_DOT..U_C_DOT + N_ACT].copy_from_slice(&dd);
+            StateViewMut::new(dx).set(Slot::Uc, &d);
+            StateViewMut::new(dx).set(Slot::UcDot, &dd);
 
             // Auxiliary filters (23), (30).
             let xi1_dot = -a1.component_mul(&xi1) + g1(&(omega_bar_r - omega_bar_d)) + g1bar(&xi2);
             let xi2_dot = -a2.component_mul(&xi2) + mf.g2 * (delta - u_d_vec);
-            dx[XI1] = xi1_dot[0];
-            dx[XI1 + 1] = xi1_dot[1];
-            for i in 0..3 {
-                dx[XI2 + i] = xi2_dot[i];
-            }
+            StateViewMut::new(dx).set(Slot::Xi1, xi1_dot.as_slice());
+            StateViewMut::new(dx).set(Slot::Xi2, xi2_dot.as_slice());
 
             // Reference models (§5.5).
             let rf = &cfg.reference_filter;

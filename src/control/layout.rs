@@ -47,12 +47,12 @@ pub const REF_DOT: usize = at(Slot::SigmaRDot);
 /// Number of controller states.
 pub const N_CTRL: usize = registry::N_STATES - N_PLANT_STATES;
 /// Number of regressor elements filtered by (14): 10 of W1 and 15 of W2.
-pub const N_W: usize = Slot::Wbar1.len() + Slot::Wbar2.len();
+pub const N_W: usize = Slot::Wbar1.size() + Slot::Wbar2.size();
 
 // The grouped slots the controller addresses as one block are adjacent in the registry.
 const _: () = {
-    assert!(at(Slot::Wbar2) == WBAR + Slot::Wbar1.len());
-    assert!(at(Slot::Wbar2Dot) == WBAR_DOT + Slot::Wbar1Dot.len());
+    assert!(at(Slot::Wbar2) == WBAR + Slot::Wbar1.size());
+    assert!(at(Slot::Wbar2Dot) == WBAR_DOT + Slot::Wbar1Dot.size());
     assert!(WBAR_DOT == WBAR + N_W);
     assert!(at(Slot::PsR) == REF + 2 && at(Slot::PsRDot) == REF_DOT + 2);
     assert!(REF_DOT == REF + 3);
@@ -82,7 +82,7 @@ impl<'a> StateView<'a> {
     #[inline]
     pub fn slot(self, slot: Slot) -> &'a [f64] {
         let o = at(slot);
-        &self.0[o..o + slot.len()]
+        &self.0[o..o + slot.size()]
     }
 
     /// A two-state slot as a vector.
@@ -101,5 +101,30 @@ impl<'a> StateView<'a> {
     #[inline]
     pub fn scalar(self, slot: Slot) -> f64 {
         self.slot(slot)[0]
+    }
+}
+
+/// Named write view of the controller's state vector or its derivative.
+#[derive(Debug)]
+pub struct StateViewMut<'a>(&'a mut [f64]);
+
+impl<'a> StateViewMut<'a> {
+    /// View `xc` (the controller's [`N_CTRL`] states or their derivatives).
+    pub fn new(xc: &'a mut [f64]) -> Self {
+        debug_assert_eq!(xc.len(), N_CTRL);
+        Self(xc)
+    }
+
+    /// The states of `slot`, to write.
+    #[inline]
+    pub fn slot(&mut self, slot: Slot) -> &mut [f64] {
+        let o = at(slot);
+        &mut self.0[o..o + slot.size()]
+    }
+
+    /// Write `values` (exactly the slot's length) into `slot`.
+    #[inline]
+    pub fn set(&mut self, slot: Slot, values: &[f64]) {
+        self.slot(slot).copy_from_slice(values);
     }
 }

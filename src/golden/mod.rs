@@ -6,9 +6,11 @@
 //! * [`compare`] — the comparison on the golden time grid, linear in trace length.
 //! * [`mod@file`] — the golden TOML (header, metrics, tolerance rules) and the decimated MCAP
 //!   trace, and their validation.
-//! * [`report`] — `report.md`, SVG overlays (golden, actual, band) and the one-paragraph summary.
 //! * [`workflow`] — record a run (through the one scenario runner, logging to an in-memory
 //!   MCAP), check it, bless it.
+//! * [`report`] — `report.md`, SVG overlays (golden, actual, band) and the one-paragraph
+//!   summary, and the check that writes them on failure (it uses the workflow, which does not
+//!   use it).
 //!
 //! The golden module never steps the dynamics itself: a recording is a normal scenario run
 //! whose MCAP output is read back, so golden and actual signals carry the same message paths
@@ -34,9 +36,9 @@ pub mod tolerance;
 pub mod workflow;
 
 pub use compare::Comparison;
+pub use report::{check_and_report, check_reporting};
 pub use workflow::{
-    audit_dir, bless, check, check_and_report, check_reporting, record, write_golden, BlessSummary,
-    CheckOptions, Outcome, Recording,
+    audit_dir, bless, check, record, write_golden, BlessSummary, CheckOptions, Outcome, Recording,
 };
 
 use std::path::{Path, PathBuf};

@@ -4,7 +4,10 @@
 
 use super::compare::{MetricFailure, PathFailure, PathProblem};
 use super::tolerance::PathTolerance;
-use super::workflow::{temporary_beside, write_synced, BlessSummary, Outcome, Recording};
+use super::workflow::{
+    check_against, check_airframe, load_pair, temporary_beside, write_synced, BlessSummary,
+    CheckOptions, Outcome, Recording,
+};
 use super::GoldenError;
 use crate::telemetry::trace::{Column, Trace};
 use std::fmt::Write as _;
@@ -737,4 +740,36 @@ pub fn bless_summary(b: &BlessSummary) -> String {
         let _ = writeln!(s, "  {name:w$}  {:>16}  {:>16}", show(old), show(new));
     }
     s
+}
+
+/// [`check`](super::workflow::check), and on failure write the diff directory under
+/// `diff_root` (see [`write_diff`]); returns the outcome and that directory.
+pub fn check_and_report(
+    dir: &Path,
+    rec: &Recording,
+    options: CheckOptions,
+    diff_root: &Path,
+) -> Result<(Outcome, Option<PathBuf>), GoldenError> {
+    let (outcome, diff) = check_reporting(dir, rec, options, diff_root)?;
+    Ok((outcome, diff?))
+}
+
+/// [`check_and_report`] keeping the outcome when only the report could not be written (a full
+/// disk, a report directory aimed at the goldens): the outer error is the check's, the inner one
+/// the report's.
+pub fn check_reporting(
+    dir: &Path,
+    rec: &Recording,
+    options: CheckOptions,
+    diff_root: &Path,
+) -> Result<(Outcome, Result<Option<PathBuf>, GoldenError>), GoldenError> {
+    let l = load_pair(dir, &rec.scenario, Some(rec))?;
+    check_airframe(&l, rec)?;
+    let outcome = check_against(&l.golden, &l.trace, l.toml_path, l.trace_path, rec, options)?;
+    let diff = if outcome.passed() {
+        Ok(None)
+    } else {
+        write_diff(diff_root, &outcome, rec, &l.trace).map(Some)
+    };
+    Ok((outcome, diff))
 }

@@ -97,18 +97,22 @@ impl Outcome {
 }
 
 /// A golden pair read from disk and validated on its own.
-struct Loaded {
-    golden: GoldenMetrics,
-    trace: Trace,
+pub(crate) struct Loaded {
+    pub(crate) golden: GoldenMetrics,
+    pub(crate) trace: Trace,
     file: McapFile,
-    toml_path: PathBuf,
-    trace_path: PathBuf,
+    pub(crate) toml_path: PathBuf,
+    pub(crate) trace_path: PathBuf,
 }
 
 /// Read and validate the golden pair of `scenario`; with the run it will be checked against,
 /// the header is checked against the run before the trace is checked against the header (so a
 /// header edited by hand is named as such).
-fn load_pair(dir: &Path, scenario: &str, rec: Option<&Recording>) -> Result<Loaded, GoldenError> {
+pub(crate) fn load_pair(
+    dir: &Path,
+    scenario: &str,
+    rec: Option<&Recording>,
+) -> Result<Loaded, GoldenError> {
     let (toml_path, _) = file::paths(dir, scenario);
     if !toml_path.exists() {
         return Err(GoldenError::Missing {
@@ -177,7 +181,7 @@ fn recorded_airframe(file: &McapFile) -> Option<String> {
 
 /// The golden trace records the airframe of its run: with the same configuration it must be
 /// the run's.
-fn check_airframe(l: &Loaded, rec: &Recording) -> Result<(), GoldenError> {
+pub(crate) fn check_airframe(l: &Loaded, rec: &Recording) -> Result<(), GoldenError> {
     if l.golden.header.config_sha256 != rec.config_sha256 {
         return Ok(());
     }
@@ -289,38 +293,6 @@ pub fn check_against(
         },
         comparison,
     })
-}
-
-/// [`check`], and on failure write the diff directory under `diff_root` (see
-/// [`super::report::write_diff`]); returns the outcome and that directory.
-pub fn check_and_report(
-    dir: &Path,
-    rec: &Recording,
-    options: CheckOptions,
-    diff_root: &Path,
-) -> Result<(Outcome, Option<PathBuf>), GoldenError> {
-    let (outcome, diff) = check_reporting(dir, rec, options, diff_root)?;
-    Ok((outcome, diff?))
-}
-
-/// [`check_and_report`] keeping the outcome when only the report could not be written (a full
-/// disk, a report directory aimed at the goldens): the outer error is the check's, the inner one
-/// the report's.
-pub fn check_reporting(
-    dir: &Path,
-    rec: &Recording,
-    options: CheckOptions,
-    diff_root: &Path,
-) -> Result<(Outcome, Result<Option<PathBuf>, GoldenError>), GoldenError> {
-    let l = load_pair(dir, &rec.scenario, Some(rec))?;
-    check_airframe(&l, rec)?;
-    let outcome = check_against(&l.golden, &l.trace, l.toml_path, l.trace_path, rec, options)?;
-    let diff = if outcome.passed() {
-        Ok(None)
-    } else {
-        super::report::write_diff(diff_root, &outcome, rec, &l.trace).map(Some)
-    };
-    Ok((outcome, diff))
 }
 
 /// The golden files in `dir` that belong to none of `scenarios`: every `.toml` or `.mcap`

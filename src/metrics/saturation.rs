@@ -5,62 +5,13 @@
 //! not a finite difference). An episode is a maximal run of consecutive samples at either limit;
 //! its length is its number of samples × h.
 
-use crate::model::airframe::N_ACT;
 use serde::{Deserialize, Serialize};
 
 /// Fraction of a limit at which an actuator counts as saturated (§9).
 pub const SATURATION_FRACTION: f64 = 0.98;
 
-/// One value per actuator, keyed by the actuator names of Table 1 (field order = state order,
-/// which is also alphabetical, so the JSON key order is deterministic either way).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct PerActuator<T> {
-    pub da: T,
-    pub de: T,
-    pub dr: T,
-    pub dyl: T,
-    pub dyr: T,
-    pub dzl: T,
-    pub dzr: T,
-}
-
-impl<T> PerActuator<T> {
-    /// From values in state order (da, de, dr, dyl, dyr, dzl, dzr).
-    pub fn from_array(v: [T; N_ACT]) -> Self {
-        let [da, de, dr, dyl, dyr, dzl, dzr] = v;
-        Self {
-            da,
-            de,
-            dr,
-            dyl,
-            dyr,
-            dzl,
-            dzr,
-        }
-    }
-
-    /// `(name, value)` pairs in state order.
-    pub fn entries(&self) -> [(&'static str, &T); N_ACT] {
-        [
-            ("da", &self.da),
-            ("de", &self.de),
-            ("dr", &self.dr),
-            ("dyl", &self.dyl),
-            ("dyr", &self.dyr),
-            ("dzl", &self.dzl),
-            ("dzr", &self.dzr),
-        ]
-    }
-
-    /// The value of the actuator called `name`, if there is one.
-    pub fn get(&self, name: &str) -> Option<&T> {
-        self.entries()
-            .into_iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, v)| v)
-    }
-}
+/// One value per actuator (the registry's per-actuator shape).
+pub use crate::registry::PerActuator;
 
 /// Saturation statistics of one actuator.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]

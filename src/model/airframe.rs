@@ -40,7 +40,7 @@ pub fn builtin_airframe_names() -> String {
 /// Number of actuators (Table 1): da, de, dr, dyl, dyr, dzl, dzr.
 pub const N_ACT: usize = 7;
 /// Actuator names in state-vector order.
-pub const ACTUATOR_NAMES: [&str; N_ACT] = ["da", "de", "dr", "dyl", "dyr", "dzl", "dzr"];
+pub const ACTUATOR_NAMES: [&str; N_ACT] = crate::registry::ACTUATORS;
 
 /// Mass properties (body axes, Ixz the only product of inertia).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -83,33 +83,8 @@ pub struct ActuatorSpec {
     pub rate_limit_deg_s: f64,
 }
 
-/// The seven actuators by name.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActuatorsSpec {
-    pub da: ActuatorSpec,
-    pub de: ActuatorSpec,
-    pub dr: ActuatorSpec,
-    pub dyl: ActuatorSpec,
-    pub dyr: ActuatorSpec,
-    pub dzl: ActuatorSpec,
-    pub dzr: ActuatorSpec,
-}
-
-impl ActuatorsSpec {
-    /// The actuators in state-vector order, with their names.
-    pub fn in_order(&self) -> [(&'static str, &ActuatorSpec); N_ACT] {
-        [
-            ("da", &self.da),
-            ("de", &self.de),
-            ("dr", &self.dr),
-            ("dyl", &self.dyl),
-            ("dyr", &self.dyr),
-            ("dzl", &self.dzl),
-            ("dzr", &self.dzr),
-        ]
-    }
-}
+/// The seven actuators by name (the registry's per-actuator shape).
+pub type ActuatorsSpec = crate::registry::PerActuator<ActuatorSpec>;
 
 /// Which aerodynamic model an airframe flies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -449,7 +424,7 @@ impl Airframe {
         let mut bw = [0.0; N_ACT];
         let mut mag = [0.0; N_ACT];
         let mut rate = [0.0; N_ACT];
-        for (i, (name, a)) in spec.actuators.in_order().into_iter().enumerate() {
+        for (i, (name, a)) in spec.actuators.entries().into_iter().enumerate() {
             bw[i] = v.positive(
                 &format!("actuators.{name}.bandwidth_rad_s"),
                 a.bandwidth_rad_s,

@@ -42,8 +42,8 @@ pub mod idx {
     pub const DELTA: usize = Slot::Delta.offset();
     const _: () = assert!(
         Slot::Q3.offset() == QUAT + 3
-            && Slot::EtaTrue.len() == super::N_ETA
-            && Slot::Delta.len() == super::N_ACT
+            && Slot::EtaTrue.size() == super::N_ETA
+            && Slot::Delta.size() == super::N_ACT
     );
 }
 

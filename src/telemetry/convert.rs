@@ -39,7 +39,7 @@ fn set(v: &mut Vec<f64>, src: &[f64]) {
     v.extend_from_slice(src);
 }
 
-/// Refill a `float` field (a derived signal, MODEL.md §7 precision rule) from doubles.
+/// Refill a `float` field (a derived signal, single precision: `crate::registry`) from doubles.
 #[inline]
 fn set_f32(v: &mut Vec<f32>, src: &[f64]) {
     v.clear();
