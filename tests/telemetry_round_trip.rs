@@ -753,3 +753,52 @@ fn a_sink_on_a_second_thread_writes_the_same_bytes() {
         );
     }
 }
+
+/// A second sink added to the writer receives every message of the file — same topics, log
+/// times and encoded bytes, in the file's order (one set of channels, two sinks).
+#[test]
+fn a_channel_sink_receives_the_files_messages() {
+    use flightbench::telemetry::topics::Topic;
+    use flightbench::telemetry::{ChannelSink, TelemetryError};
+    use std::sync::{Arc, Mutex};
+    type Seen = Arc<Mutex<Vec<(Topic, u64, Vec<u8>)>>>;
+    struct Collect(Seen);
+    impl ChannelSink for Collect {
+        fn message(&mut self, topic: Topic, ns: u64, data: &[u8]) -> Result<(), TelemetryError> {
+            self.0.lock().unwrap().push((topic, ns, data.to_vec()));
+            Ok(())
+        }
+    }
+    let sc = Scenario::load("aoa-ncea", &[]).unwrap();
+    let path = out_path("two-sinks.mcap");
+    let seen: Seen = Arc::default();
+    let mut sink = McapSink::create(
+        &path,
+        true,
+        &sc,
+        &Provenance::of_scenario(&sc),
+        McapOptions::default(),
+    )
+    .unwrap();
+    sink.add_channel_sink(Box::new(Collect(seen.clone())));
+    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    sink.finish_file(&RunEnd::of(&result)).unwrap();
+    let file = read_file(&path).unwrap();
+    let seen = seen.lock().unwrap();
+    // The file's first message (the aircraft scene) is written before a sink can be added.
+    let from_file: Vec<(String, u64, &[u8])> = file
+        .messages
+        .iter()
+        .skip(1)
+        .map(|m| {
+            let topic = file.channels[&m.channel_id].topic.clone();
+            (topic, m.log_time, m.data.as_slice())
+        })
+        .collect();
+    assert!(from_file.len() > 1000);
+    assert_eq!(seen.len(), from_file.len());
+    for ((t, ns, bytes), (ft, fns, fbytes)) in seen.iter().zip(&from_file) {
+        assert_eq!((t.name(), *ns), (ft.as_str(), *fns));
+        assert!(bytes.as_slice() == *fbytes, "{ft} at {fns} ns");
+    }
+}

@@ -86,9 +86,11 @@ fn run_logged(
         log_every_steps: every,
         ..McapOptions::default()
     };
-    // Logging (filling, encoding, compressing, writing) runs on a second thread; the file is
-    // byte for byte the one a same-thread sink writes (`telemetry::background`).
-    let mut sink = McapSink::create(path, force, sc, &provenance, options)?.in_background()?;
+    // Logging stays on this thread: handing the frames to a writer thread
+    // (`McapSink::in_background`) measured slower on a loaded 2-core host
+    // (`benches/telemetry.rs`: 125 vs 93 ms for 30 s of Herbst; the writer thread alone does
+    // about 4× the simulation's work, so it cannot overlap much).
+    let mut sink = McapSink::create(path, force, sc, &provenance, options)?;
     // SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);
     // without handlers (they could not be installed) a signal simply ends the process.
     let interrupt = Interrupt::install().unwrap_or_else(|_| Interrupt::manual());
@@ -97,7 +99,6 @@ fn run_logged(
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
     };
-    let sink = sink.join()?;
     let summary = sink.finish_file(&end)?; // the error names the file
     let result = result?;
     let size = std::fs::metadata(path).map(|m| m.len()).unwrap_or(0);
