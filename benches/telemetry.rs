@@ -1,9 +1,9 @@
 //! Cost of full telemetry: a 30 s Herbst case-1 run (6000 RK4 steps) without logging, and with
 //! every channel of every step logged to MCAP (zstd chunks): on the simulating thread as in
-//! campaigns (one simulation per core), into memory and into a file; on a second thread as
-//! `flightbench run --mcap` does (`McapSink::in_background`); and, for comparison, with one zstd
-//! worker thread and with 4 MiB chunks. Targets: logged ≤ 3× the unlogged run with the second
-//! thread; file ≤ 9 MB (the size is printed once).
+//! campaigns and `flightbench run --mcap`, into memory and into a file; with the whole sink on a
+//! second thread (`McapSink::in_background`); and, for comparison, with one zstd worker thread
+//! and with 4 MiB chunks. Targets: logged ≤ 3× the unlogged run (a second core may help); file
+//! ≤ 9 MB (the size is printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flightbench::sim::runner::run_scenario;
