@@ -329,13 +329,33 @@ fn a_search_stopped_by_sigint_or_sigterm_exits_with_the_signal_code_and_resumes_
     let root = dir.parent().unwrap().to_path_buf();
     let args = |out: &Path| -> Vec<String> {
         let out = out.to_str().unwrap();
-        ["campaign", "search", s(&dir), "--budget", "90", "--seeds", "3", "--out", out]
-            .iter()
-            .map(|a| a.to_string())
-            .collect()
+        [
+            "campaign",
+            "search",
+            s(&dir),
+            "--budget",
+            "90",
+            "--seeds",
+            "3",
+            "--out",
+            out,
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect()
     };
     let reference = root.join("uninterrupted");
-    assert_eq!(flightbench(&args(&reference).iter().map(|a| a.as_str()).collect::<Vec<_>>()).status.code(), Some(0));
+    assert_eq!(
+        flightbench(
+            &args(&reference)
+                .iter()
+                .map(|a| a.as_str())
+                .collect::<Vec<_>>()
+        )
+        .status
+        .code(),
+        Some(0)
+    );
     for (sig, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143)] {
         let out = root.join(format!("stopped-{sig}"));
         let status = stop_mid_search(&args(&out), &out, sig);
@@ -382,6 +402,7 @@ fn a_search_killed_with_sigkill_and_run_again_ends_with_the_same_result() {
     let out = root.join("killed");
     let status = stop_mid_search(&args(&out), &out, libc::SIGKILL);
     assert_eq!(status.code(), None, "killed");
+    let journal = out.join("evaluations.jsonl");
     let o = Command::new(env!("CARGO_BIN_EXE_flightbench"))
         .args(args(&out))
         .output()

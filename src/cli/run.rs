@@ -4,8 +4,8 @@ use flightbench::metrics::MetricReport;
 use flightbench::signals::Interrupt;
 use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult, Sink};
 use flightbench::sim::scenario::{Scenario, ScenarioError};
-use flightbench::telemetry::live::{self, LiveServer};
-use flightbench::telemetry::writer::LiveOnly;
+use flightbench::telemetry::live::{self, LiveServer, LiveSink};
+use flightbench::telemetry::writer::WithoutFile;
 use flightbench::telemetry::{
     McapOptions, McapSink, Provenance, RunEnd, TelemetryError, WriteSummary,
 };
@@ -122,12 +122,14 @@ fn mcap_sink(
         .collect();
     flightbench::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
-    // Compression stays on this thread: with 512 KiB chunks a zstd worker thread costs more in
-    // hand-over than it overlaps (`benches/telemetry.rs`: 189 ms vs 103 ms for 30 s of Herbst).
     let options = McapOptions {
         log_every_steps: every,
         ..McapOptions::default()
     };
+    // Logging stays on this thread: handing the frames to a writer thread
+    // (`McapSink::in_background`) measured slower on a loaded 2-core host
+    // (`benches/telemetry.rs`: 125 vs 93 ms for 30 s of Herbst; the writer thread alone does
+    // about 4× the simulation's work, so it cannot overlap much).
     Ok(McapSink::create(path, force, sc, &provenance, options)?)
 }
 
@@ -149,7 +151,7 @@ impl Finish for McapSink<BufWriter<File>> {
     }
 }
 
-impl Finish for LiveOnly {
+impl Finish for WithoutFile {
     fn finish_run(self, end: &RunEnd) -> Result<Option<WriteSummary>, TelemetryError> {
         self.finish(end).map(|_| None)
     }
@@ -230,12 +232,13 @@ fn run_live(sc: &Scenario, args: &RunArgs) -> anyhow::Result<(Option<RunResult>,
     eprintln!("flying {} at {}", sc.spec.name, pace_text(args.pace));
     let (result, summary) = match &args.mcap {
         Some(path) => {
-            let sink = mcap_sink(sc, &args.scenario, path, args.force, args.mcap_every)?
-                .with_live(server.clone(), args.pace)?;
+            let mut sink = mcap_sink(sc, &args.scenario, path, args.force, args.mcap_every)?;
+            sink.add_channel_sink(Box::new(LiveSink::new(server.clone(), args.pace)))?;
             fly(sc, sink, &interrupt)?
         }
         None => {
-            let sink = LiveOnly::live_only(sc, server.clone(), args.pace, McapOptions::default())?;
+            let mut sink = WithoutFile::without_file(sc, McapOptions::default())?;
+            sink.add_channel_sink(Box::new(LiveSink::new(server.clone(), args.pace)))?;
             fly(sc, sink, &interrupt)?
         }
     };

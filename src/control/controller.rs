@@ -15,6 +15,7 @@ use super::regressors::{self, Measured, ModelFunctions, Shared};
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::effectiveness::{self, ActVector};
 use crate::model::unsteady::{self, UnsteadyVariation, N_ETA};
+use crate::registry::Slot;
 use nalgebra::{Matrix2x3, Matrix3, SVector, Vector2, Vector3};
 
 type V5 = SVector<f64, N_ETA>;
@@ -141,20 +142,20 @@ impl Controller {
         let mut xc = [0.0; N_CTRL];
         let m = &meas.signals;
         let mf = regressors::evaluate_with(&self.airframe, m, meas.shared.as_ref());
-        xc[SIGMA_HAT] = m.alpha;
-        xc[SIGMA_HAT + 1] = m.beta;
-        for i in 0..3 {
-            xc[OMEGA_HAT + i] = mf.omega[i];
+        {
+            let mut x = StateViewMut::new(&mut xc);
+            x.set(Slot::SigmaHat, &[m.alpha, m.beta]);
+            x.set(Slot::OmegaHat, mf.omega.as_slice());
+            for (i, w) in x.slot(Slot::Wbar1).iter_mut().enumerate() {
+                *w = mf.w1[(i / 5, i % 5)];
+            }
+            for (i, w) in x.slot(Slot::Wbar2).iter_mut().enumerate() {
+                *w = mf.w2[(i / 5, i % 5)];
+            }
+            x.set(Slot::Uc, &m.delta);
+            // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
+            x.slot(Slot::SigmaR)[0] = m.alpha;
         }
-        for i in 0..10 {
-            xc[WBAR + i] = mf.w1[(i / 5, i % 5)];
-        }
-        for i in 0..15 {
-            xc[WBAR + 10 + i] = mf.w2[(i / 5, i % 5)];
-        }
-        xc[U_C..U_C + N_ACT].copy_from_slice(&m.delta);
-        // Reference models at rest: alpha_r(0) = alpha(0), beta_r(0) = 0, ps_r(0) = 0.
-        xc[REF] = m.alpha;
         let cfg = &self.config;
         let (th1, th2) = if cfg.compensate_parameters {
             (
@@ -166,19 +167,14 @@ impl Controller {
         };
         // theta1_hat(0): the CEA holds it as a state; the NCEA's phi1(0) = theta1_hat(0) −
         // gamma1 D1ᵀ eps1(0), with eps1(0) = 0 (sigma_r(0) = sigma(0), xi1(0) = 0).
-        for i in 0..3 {
-            xc[PHI1 + i] = th1[i];
-        }
+        StateViewMut::new(&mut xc).set(Slot::Phi1, th1.as_slice());
         if !self.uses_ii_observer() {
-            for i in 0..3 {
-                xc[PHI2 + i] = th2[i];
-            }
+            StateViewMut::new(&mut xc).set(Slot::Phi2, th2.as_slice());
         }
         // omega_bar_d(0) from theta1_hat(0) with eta_hat = 0 and e1 = 0; the virtual-control
         // filter starts at its input (A11).
         let sig = self.evaluate(meas, cmd, &xc, None);
-        xc[OMEGA_BAR_R] = sig.omega_bar_d[0];
-        xc[OMEGA_BAR_R + 1] = sig.omega_bar_d[1];
+        StateViewMut::new(&mut xc).set(Slot::OmegaBarR, sig.omega_bar_d.as_slice());
         if self.uses_ii_observer() && cfg.compensate_parameters {
             // eps2(0) ≠ 0 (the aircraft starts at omega_bar = 0, omega_bar_r(0) = omega_bar_d(0)),
             // so phi(0) = theta_hat(0) − Gamma D^T eps(0) makes theta_hat(0) exact (§5.7).
@@ -186,10 +182,9 @@ impl Controller {
             let g2 = Vector3::from(cfg.gamma2);
             let phi1 = th1 - cfg.gamma1 * mf.d1.transpose() * sig.eps1;
             let phi2 = th2 - g2.component_mul(&(mf.d2.transpose() * sig.eps2));
-            for i in 0..3 {
-                xc[PHI1 + i] = phi1[i];
-                xc[PHI2 + i] = phi2[i];
-            }
+            let mut x = StateViewMut::new(&mut xc);
+            x.set(Slot::Phi1, phi1.as_slice());
+            x.set(Slot::Phi2, phi2.as_slice());
         }
         xc
     }
@@ -217,12 +212,13 @@ impl Controller {
         let a1 = Vector2::from(cfg.a1);
         let a2 = Vector3::from(cfg.a2);
 
+        let x = StateView::new(xc);
         // State filter errors (7).
-        let z1 = Vector2::new(xc[SIGMA_HAT], xc[SIGMA_HAT + 1]) - sigma;
-        let z2 = Vector3::new(xc[OMEGA_HAT], xc[OMEGA_HAT + 1], xc[OMEGA_HAT + 2]) - omega;
+        let z1 = x.vec2(Slot::SigmaHat) - sigma;
+        let z2 = x.vec3(Slot::OmegaHat) - omega;
 
         // Observer estimate: (9), (12) for the NCEA; a state for the CEA (54).
-        let state5 = V5::from_column_slice(&xc[PHI0..PHI0 + N_ETA]);
+        let state5 = V5::from_column_slice(x.slot(Slot::Phi0));
         let eta_hat = if self.uses_ii_observer() {
             state5 - cfg.gamma0 * (mf.w1.transpose() * z1 + mf.w2.transpose() * z2)
         } else {
@@ -235,13 +231,13 @@ impl Controller {
         };
 
         // References (§5.5) and errors (2), (3), (24).
-        let sigma_r = Vector2::new(xc[REF], xc[REF + 1]);
-        let sigma_r_dot = Vector2::new(xc[REF_DOT], xc[REF_DOT + 1]);
-        let (ps_r, ps_r_dot) = (xc[REF + 2], xc[REF_DOT + 2]);
-        let omega_bar_r = Vector2::new(xc[OMEGA_BAR_R], xc[OMEGA_BAR_R + 1]);
-        let omega_bar_r_dot = Vector2::new(xc[OMEGA_BAR_R_DOT], xc[OMEGA_BAR_R_DOT + 1]);
-        let xi1 = Vector2::new(xc[XI1], xc[XI1 + 1]);
-        let xi2 = Vector3::new(xc[XI2], xc[XI2 + 1], xc[XI2 + 2]);
+        let sigma_r = x.vec2(Slot::SigmaR);
+        let sigma_r_dot = x.vec2(Slot::SigmaRDot);
+        let (ps_r, ps_r_dot) = (x.scalar(Slot::PsR), x.scalar(Slot::PsRDot));
+        let omega_bar_r = x.vec2(Slot::OmegaBarR);
+        let omega_bar_r_dot = x.vec2(Slot::OmegaBarRDot);
+        let xi1 = x.vec2(Slot::Xi1);
+        let xi2 = x.vec3(Slot::Xi2);
         let e1 = sigma - sigma_r;
         let e2 = omega - Vector3::new(ps_r, omega_bar_r[0], omega_bar_r[1]);
         let eps1 = e1 - xi1;
@@ -253,16 +249,11 @@ impl Controller {
             (Vector3::zeros(), Vector3::zeros())
         } else if self.uses_ii_observer() {
             (
-                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2])
-                    + cfg.gamma1 * mf.d1.transpose() * eps1,
-                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2])
-                    + g2vec.component_mul(&(mf.d2.transpose() * eps2)),
+                x.vec3(Slot::Phi1) + cfg.gamma1 * mf.d1.transpose() * eps1,
+                x.vec3(Slot::Phi2) + g2vec.component_mul(&(mf.d2.transpose() * eps2)),
             )
         } else {
-            (
-                Vector3::new(xc[PHI1], xc[PHI1 + 1], xc[PHI1 + 2]),
-                Vector3::new(xc[PHI2], xc[PHI2 + 1], xc[PHI2 + 2]),
-            )
+            (x.vec3(Slot::Phi1), x.vec3(Slot::Phi2))
         };
 
         // Virtual control (26): omega_bar_d = G1 [−f1 − W1 eta_hat − D1 theta1_hat + sigma_r_dot − A1 e1].
@@ -283,13 +274,13 @@ impl Controller {
         u_d.copy_from_slice(u_d_vec.as_slice());
         let mut u_c = [0.0; N_ACT];
         let mut u_c_dot = [0.0; N_ACT];
-        u_c.copy_from_slice(&xc[U_C..U_C + N_ACT]);
-        u_c_dot.copy_from_slice(&xc[U_C_DOT..U_C_DOT + N_ACT]);
+        u_c.copy_from_slice(x.slot(Slot::Uc));
+        u_c_dot.copy_from_slice(x.slot(Slot::UcDot));
 
         let mut wbar1_dot = SVector::<f64, 10>::zeros();
         let mut wbar2_dot = SVector::<f64, 15>::zeros();
-        wbar1_dot.copy_from_slice(&xc[WBAR_DOT..WBAR_DOT + 10]);
-        wbar2_dot.copy_from_slice(&xc[WBAR_DOT + 10..WBAR_DOT + 25]);
+        wbar1_dot.copy_from_slice(x.slot(Slot::Wbar1Dot));
+        wbar2_dot.copy_from_slice(x.slot(Slot::Wbar2Dot));
 
         if let Some(dx) = dxc {
             dx.fill(0.0);
@@ -298,11 +289,8 @@ impl Controller {
                 - k1.component_mul(&z1);
             let omega_hat_dot = mf.f2 + mf.w2 * eta_hat + mf.g2 * delta + mf.d2 * theta2_hat
                 - k2.component_mul(&z2);
-            dx[SIGMA_HAT] = sigma_hat_dot[0];
-            dx[SIGMA_HAT + 1] = sigma_hat_dot[1];
-            for i in 0..3 {
-                dx[OMEGA_HAT + i] = omega_hat_dot[i];
-            }
+            StateViewMut::new(dx).set(Slot::SigmaHat, sigma_hat_dot.as_slice());
+            StateViewMut::new(dx).set(Slot::OmegaHat, omega_hat_dot.as_slice());
 
             // Unsteady model known to the controller (§4.5): h(x) and B(sigma).
             let uc = unsteady::coefficients(m.alpha, &self.unsteady_model);
@@ -325,9 +313,7 @@ impl Controller {
                 // (54): eta_hat_dot = h − B eta_hat − Wᵀ z.
                 h - uc.b * eta_hat - mf.w1.transpose() * z1 - mf.w2.transpose() * z2
             };
-            for i in 0..N_ETA {
-                dx[PHI0 + i] = obs[i];
-            }
+            StateViewMut::new(dx).set(Slot::Phi0, obs.as_slice());
 
             // Regressor filter (14) on every element of W1 and W2 (only the NCEA uses it).
             if self.uses_ii_observer() {
@@ -364,33 +350,29 @@ impl Controller {
                         Vector3::from(cfg.gamma4).component_mul(&(mf.d2.transpose() * eps2)),
                     )
                 };
-                for i in 0..3 {
-                    dx[PHI1 + i] = p1[i];
-                    dx[PHI2 + i] = p2[i];
-                }
+                let mut d = StateViewMut::new(dx);
+                d.set(Slot::Phi1, p1.as_slice());
+                d.set(Slot::Phi2, p2.as_slice());
             }
 
             // Virtual-control command filter (§5.5).
             let vf = &cfg.virtual_filter;
             for i in 0..2 {
                 let (d, dd) = vf.derivative(omega_bar_r[i], omega_bar_r_dot[i], omega_bar_d[i]);
-                dx[OMEGA_BAR_R + i] = d;
-                dx[OMEGA_BAR_R_DOT + i] = dd;
+                StateViewMut::new(dx).slot(Slot::OmegaBarR)[i] = d;
+                StateViewMut::new(dx).slot(Slot::OmegaBarRDot)[i] = dd;
             }
 
             // Command filter (29).
             let (d, dd) = self.command_filter.derivative(&u_c, &u_c_dot, &u_d);
-            dx[U_C..U_C + N_ACT].copy_from_slice(&d);
-            dx[U_C_DOT..U_C_DOT + N_ACT].copy_from_slice(&dd);
+            StateViewMut::new(dx).set(Slot::Uc, &d);
+            StateViewMut::new(dx).set(Slot::UcDot, &dd);
 
             // Auxiliary filters (23), (30).
             let xi1_dot = -a1.component_mul(&xi1) + g1(&(omega_bar_r - omega_bar_d)) + g1bar(&xi2);
             let xi2_dot = -a2.component_mul(&xi2) + mf.g2 * (delta - u_d_vec);
-            dx[XI1] = xi1_dot[0];
-            dx[XI1 + 1] = xi1_dot[1];
-            for i in 0..3 {
-                dx[XI2 + i] = xi2_dot[i];
-            }
+            StateViewMut::new(dx).set(Slot::Xi1, xi1_dot.as_slice());
+            StateViewMut::new(dx).set(Slot::Xi2, xi2_dot.as_slice());
 
             // Reference models (§5.5).
             let rf = &cfg.reference_filter;

@@ -10,8 +10,8 @@
 //! The server binds to loopback unless an address is given; [`Pacer`] holds the run to real
 //! time (or a multiple of it), so that a person can watch it.
 
-use super::topics::{self, TopicInfo};
-use super::TelemetryError;
+use super::topics::{self, Topic, TopicInfo};
+use super::{ChannelSink, TelemetryError};
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use std::net::SocketAddr;
@@ -105,10 +105,9 @@ impl LiveServer {
         self.handle.client_count()
     }
 
-    /// Send the encoded message `bytes` on the channel of topic number `index` (the order of
-    /// [`topics::all`]) at run time `ns`.
-    pub fn log(&self, index: usize, ns: u64, bytes: &[u8]) {
-        self.channels[index].log_with_meta(bytes, PartialMetadata { log_time: Some(ns) });
+    /// Send the encoded message `bytes` of `topic` at run time `ns`.
+    pub fn log(&self, topic: Topic, ns: u64, bytes: &[u8]) {
+        self.channels[topic.index()].log_with_meta(bytes, PartialMetadata { log_time: Some(ns) });
     }
 
     /// Tell the clients the run's current time.
@@ -145,6 +144,47 @@ fn channel(context: &Arc<Context>, t: &TopicInfo) -> Result<Arc<RawChannel>, Tel
             what: format!("channel `{}`", t.topic),
             reason: e.to_string(),
         })
+}
+
+/// The live view as a channel sink of the recorder: every message the file gets, paced.
+pub struct LiveSink {
+    server: Arc<LiveServer>,
+    pacer: Pacer,
+    steps: u64,
+}
+
+/// The run's time is broadcast every this many steps.
+const TIME_EVERY_STEPS: u64 = 20;
+
+impl LiveSink {
+    /// Stream to `server`, holding the run to `pace` × real time.
+    pub fn new(server: Arc<LiveServer>, pace: f64) -> Self {
+        Self {
+            server,
+            pacer: Pacer::new(pace),
+            steps: 0,
+        }
+    }
+}
+
+impl ChannelSink for LiveSink {
+    fn message(
+        &mut self,
+        topic: Topic,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), TelemetryError> {
+        // `/plant/state` opens each logged step: the pace is kept there.
+        if topic == Topic::PlantState {
+            self.pacer.wait(log_time_ns as f64 * 1e-9);
+            if self.steps.is_multiple_of(TIME_EVERY_STEPS) {
+                self.server.broadcast_time(log_time_ns);
+            }
+            self.steps += 1;
+        }
+        self.server.log(topic, log_time_ns, data);
+        Ok(())
+    }
 }
 
 /// Holds a run to `pace` × real time: run time `t` is reached no earlier than `t / pace` of

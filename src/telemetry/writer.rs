@@ -19,11 +19,10 @@
 
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
-use super::live::{LiveServer, Pacer};
 use super::provenance::{
     Provenance, AIRFRAME_ATTACHMENT, LOG_EVERY_STEPS_KEY, METADATA_NAME, SCENARIO_ATTACHMENT,
 };
-use super::topics::{self, TopicInfo};
+use super::topics::{self, Topic, TopicInfo};
 use crate::metrics::{MetricReport, Metrics};
 use crate::model::airframe::{Airframe, ACTUATOR_NAMES, N_ACT};
 use crate::model::plant::Uncertainty;
@@ -153,6 +152,19 @@ impl<W: Seek> Seek for Guarded<W> {
         self.end = self.end.max(p);
         Ok(p)
     }
+}
+
+/// A receiver of the encoded messages of every channel, besides the MCAP file: the narrow
+/// interface between the bench's channels and a sink. Each call is one message of `topic`
+/// (its schema: [`topics::descriptor_set`]) at log time `log_time_ns`, protobuf-encoded; the
+/// calls come in the file's order. An error stops logging like a file error.
+pub trait ChannelSink {
+    fn message(
+        &mut self,
+        topic: Topic,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), TelemetryError>;
 }
 
 /// The temporary name a file is written under until it is complete: `NAME.PID.partial`
@@ -333,10 +345,8 @@ struct Events {
 
 /// An MCAP file being written from frames.
 pub struct McapSink<W: Write + Seek> {
-    /// The file; `None` for a live view without a file ([`McapSink::live_only`]).
+    /// The file; `None` for channel sinks without a file ([`McapSink::without_file`]).
     writer: Option<mcap::Writer<Guarded<W>>>,
-    /// The live view: every message written to the file goes to it too.
-    live: Option<(Arc<LiveServer>, Pacer)>,
     finished: bool,
     /// The first I/O error of the output (the sink stops at the next frame after one).
     fault: IoFault,
@@ -348,6 +358,8 @@ pub struct McapSink<W: Write + Seek> {
     channel_ids: Vec<u16>,
     sequences: Vec<u32>,
     buf: Vec<u8>,
+    /// Further receivers of every encoded message (one set of channels, several sinks).
+    extra: Vec<Box<dyn ChannelSink + Send>>,
     messages: StepMessages,
     metrics: Metrics,
     report: Option<MetricReport>,
@@ -407,25 +419,19 @@ impl McapSink<BufWriter<File>> {
     }
 }
 
-/// The recorder without a file: every message goes to the live view only.
-pub type LiveOnly = McapSink<std::io::Cursor<Vec<u8>>>;
+/// The recorder without a file: every message goes to the channel sinks only.
+pub type WithoutFile = McapSink<std::io::Cursor<Vec<u8>>>;
 
-impl LiveOnly {
-    /// Stream a run of `scenario` to `server` only, paced at `pace` × real time (every step's
-    /// channels unless `options.log_every_steps` says otherwise; the compression options are
-    /// those of a file and do not apply).
-    pub fn live_only(
-        scenario: &Scenario,
-        server: Arc<LiveServer>,
-        pace: f64,
-        options: McapOptions,
-    ) -> Result<Self, TelemetryError> {
+impl WithoutFile {
+    /// Record a run of `scenario` for channel sinks only (add them with
+    /// [`McapSink::add_channel_sink`]): the same messages a file would get, every step unless
+    /// `options.log_every_steps` says otherwise (the compression options do not apply).
+    pub fn without_file(scenario: &Scenario, options: McapOptions) -> Result<Self, TelemetryError> {
         check_every(&options)?;
         Self::recorder(
             None,
-            Some((server, Pacer::new(pace))),
             IoFault::default(),
-            Path::new("<live view>"),
+            Path::new("<channel sinks>"),
             scenario,
             options,
             Vec::new(),
@@ -534,22 +540,13 @@ impl<W: Write + Seek> McapSink<W> {
         if let Some(e) = fault.error() {
             return Err(TelemetryError::io(name, e));
         }
-        Self::recorder(
-            Some(writer),
-            None,
-            fault,
-            name,
-            scenario,
-            options,
-            channel_ids,
-        )
+        Self::recorder(Some(writer), fault, name, scenario, options, channel_ids)
     }
 
-    /// The frame → message part shared by the file and the live view: metrics, events, flight
-    /// path; starts with the aircraft scene.
+    /// The frame → message part shared by the file and the channel sinks: metrics, events,
+    /// flight path; starts with the aircraft scene.
     fn recorder(
         writer: Option<mcap::Writer<Guarded<W>>>,
-        live: Option<(Arc<LiveServer>, Pacer)>,
         fault: IoFault,
         name: &Path,
         scenario: &Scenario,
@@ -562,7 +559,6 @@ impl<W: Write + Seek> McapSink<W> {
         let n = topics.len();
         let mut sink = Self {
             writer,
-            live,
             finished: false,
             fault,
             name: name.to_path_buf(),
@@ -571,6 +567,7 @@ impl<W: Write + Seek> McapSink<W> {
             channel_ids,
             sequences: vec![0; n],
             buf: Vec::with_capacity(4096),
+            extra: Vec::new(),
             messages: StepMessages::default(),
             metrics,
             report: None,
@@ -586,39 +583,47 @@ impl<W: Write + Seek> McapSink<W> {
             airframe: af,
         };
         let scene = convert::aircraft_scene(&sink.airframe, 0);
-        sink.write(topic_index::SCENE, 0, &scene)?;
+        sink.write(Topic::Scene, 0, &scene)?;
         Ok(sink)
     }
 
-    /// Also stream every message to the live view `server`, paced at `pace` × real time.
-    pub fn with_live(mut self, server: Arc<LiveServer>, pace: f64) -> Result<Self, TelemetryError> {
-        // The aircraft scene went to the file before the live view was attached.
-        let scene = convert::aircraft_scene(&self.airframe, 0);
-        self.encode(topic_index::SCENE, &scene)?;
-        server.log(topic_index::SCENE, 0, &self.buf);
-        self.live = Some((server, Pacer::new(pace)));
-        Ok(self)
-    }
-
-    /// Encode `msg` into the reused buffer and write it on channel `index` at `ns`.
+    /// Encode `msg` into the reused buffer and hand the bytes to every channel sink: the file,
+    /// then any added with [`McapSink::add_channel_sink`].
     fn write<M: prost::Message>(
         &mut self,
-        index: usize,
+        topic: Topic,
         ns: u64,
         msg: &M,
     ) -> Result<(), TelemetryError> {
+        self.encode(topic, msg)?;
+        self.write_encoded(topic, ns)?;
+        for s in &mut self.extra {
+            s.message(topic, ns, &self.buf)?;
+        }
+        Ok(())
+    }
+
+    /// Encode `msg` of `topic` into the reused buffer.
+    fn encode<M: prost::Message>(&mut self, topic: Topic, msg: &M) -> Result<(), TelemetryError> {
+        self.buf.clear();
+        msg.encode(&mut self.buf)
+            .map_err(|source| TelemetryError::Encode {
+                topic: topic.name().to_string(),
+                source,
+            })
+    }
+
+    /// Write the encoded message in the buffer to the file's channel of `topic`.
+    fn write_encoded(&mut self, topic: Topic, ns: u64) -> Result<(), TelemetryError> {
         if self.finished {
             return Err(TelemetryError::Finished);
         }
         if let Some(e) = self.fault.error() {
             return Err(TelemetryError::io(&self.name, e));
         }
-        self.encode(index, msg)?;
+        let index = topic.index();
         let sequence = self.sequences[index];
         self.sequences[index] = sequence.wrapping_add(1);
-        if let Some((live, _)) = &self.live {
-            live.log(index, ns, &self.buf);
-        }
         let Some(writer) = self.writer.as_mut() else {
             return Ok(());
         };
@@ -632,22 +637,26 @@ impl<W: Write + Seek> McapSink<W> {
                 },
                 &self.buf,
             )
-            .map_err(write_err(self.topics[index].topic))
+            .map_err(write_err(topic.name()))
     }
 
-    /// Encode `msg` of topic number `index` into the reused buffer.
-    fn encode<M: prost::Message>(&mut self, index: usize, msg: &M) -> Result<(), TelemetryError> {
-        self.buf.clear();
-        msg.encode(&mut self.buf)
-            .map_err(|source| TelemetryError::Encode {
-                topic: self.topics[index].topic.to_string(),
-                source,
-            })
+    /// Send every message written from now on also to `sink` (e.g. a live view): the same
+    /// channels, the same encoded bytes, the same log times.
+    /// The aircraft scene, written before any sink could be added, is sent to it first.
+    pub fn add_channel_sink(
+        &mut self,
+        mut sink: Box<dyn ChannelSink + Send>,
+    ) -> Result<(), TelemetryError> {
+        let scene = convert::aircraft_scene(&self.airframe, 0);
+        self.encode(Topic::Scene, &scene)?;
+        sink.message(Topic::Scene, 0, &self.buf)?;
+        self.extra.push(sink);
+        Ok(())
     }
 
     fn event(&mut self, ns: u64, level: Level, text: String) -> Result<(), TelemetryError> {
         let log = convert::log(ns, level, text);
-        self.write(topic_index::LOG, ns, &log)
+        self.write(Topic::Log, ns, &log)
     }
 
     /// Log one frame on every per-step topic, plus any events it starts or ends.
@@ -664,12 +673,6 @@ impl<W: Write + Seek> McapSink<W> {
         }
         let k = self.frames;
         self.frames += 1;
-        if let Some((live, pacer)) = &mut self.live {
-            pacer.wait(frame.t_s);
-            if k.is_multiple_of(PATH_POINT_EVERY) {
-                live.broadcast_time(ns);
-            }
-        }
         if k.is_multiple_of(self.every) {
             self.write_sample(frame, ns)?;
             self.unlogged_last = None;
@@ -684,7 +687,7 @@ impl<W: Write + Seek> McapSink<W> {
         }
         if k.is_multiple_of(PATH_UPDATE_EVERY) && k > 0 {
             let scene = convert::flight_path_scene(&self.path, ns);
-            self.write(topic_index::SCENE, ns, &scene)?;
+            self.write(Topic::Scene, ns, &scene)?;
         }
         Ok(())
     }
@@ -702,18 +705,17 @@ impl<W: Write + Seek> McapSink<W> {
     }
 
     fn write_step(&mut self, ns: u64, m: &StepMessages) -> Result<(), TelemetryError> {
-        use topic_index::*;
-        self.write(PLANT_STATE, ns, &m.plant_state)?;
-        self.write(PLANT_AERO, ns, &m.plant_aero)?;
-        self.write(PLANT_ACTUATORS, ns, &m.plant_actuators)?;
-        self.write(PLANT_PROPULSION, ns, &m.plant_propulsion)?;
-        self.write(REFERENCE, ns, &m.reference)?;
-        self.write(CONTROL_OBSERVER, ns, &m.observer)?;
-        self.write(CONTROL_ESTIMATOR, ns, &m.estimator)?;
-        self.write(CONTROL_BACKSTEPPING, ns, &m.backstepping)?;
-        self.write(CONTROL_MANIFOLD, ns, &m.manifold)?;
-        self.write(METRICS, ns, &m.metrics)?;
-        self.write(TF, ns, &m.transform)
+        self.write(Topic::PlantState, ns, &m.plant_state)?;
+        self.write(Topic::PlantAero, ns, &m.plant_aero)?;
+        self.write(Topic::PlantActuators, ns, &m.plant_actuators)?;
+        self.write(Topic::PlantPropulsion, ns, &m.plant_propulsion)?;
+        self.write(Topic::Reference, ns, &m.reference)?;
+        self.write(Topic::ControlObserver, ns, &m.observer)?;
+        self.write(Topic::ControlEstimator, ns, &m.estimator)?;
+        self.write(Topic::ControlBackstepping, ns, &m.backstepping)?;
+        self.write(Topic::ControlManifold, ns, &m.manifold)?;
+        self.write(Topic::Metrics, ns, &m.metrics)?;
+        self.write(Topic::Tf, ns, &m.transform)
     }
 
     fn detect_events(&mut self, frame: &Frame, ns: u64) -> Result<(), TelemetryError> {
@@ -811,6 +813,11 @@ impl<W: Write + Seek> McapSink<W> {
         Ok(())
     }
 
+    /// The file's name in errors.
+    pub fn name(&self) -> &Path {
+        &self.name
+    }
+
     /// Frames logged so far.
     pub fn samples(&self) -> u64 {
         self.samples
@@ -822,7 +829,7 @@ impl<W: Write + Seek> McapSink<W> {
         if self.writer.is_some() {
             return self.finish_into_inner(end).map(|(s, _)| s);
         }
-        // The live view only: the same last records, counted here.
+        // Channel sinks only: the same last records, counted here.
         let (logging_error, tail) = self.write_tail(end);
         self.finished = true;
         if let Some(e) = logging_error {
@@ -864,7 +871,7 @@ impl<W: Write + Seek> McapSink<W> {
         };
         let scene = convert::flight_path_scene(&self.path, ns);
         let tail = self
-            .write(topic_index::SCENE, ns, &scene)
+            .write(Topic::Scene, ns, &scene)
             .and_then(|()| self.event(ns, level, text));
         (logging_error, tail)
     }
@@ -950,21 +957,4 @@ fn empty_report() -> MetricReport {
         samples: 0,
         t_final_s: 0.0,
     }
-}
-
-/// Channel indexes in [`topics::all`] order.
-mod topic_index {
-    pub const PLANT_STATE: usize = 0;
-    pub const PLANT_AERO: usize = 1;
-    pub const PLANT_ACTUATORS: usize = 2;
-    pub const PLANT_PROPULSION: usize = 3;
-    pub const REFERENCE: usize = 4;
-    pub const CONTROL_OBSERVER: usize = 5;
-    pub const CONTROL_ESTIMATOR: usize = 6;
-    pub const CONTROL_BACKSTEPPING: usize = 7;
-    pub const CONTROL_MANIFOLD: usize = 8;
-    pub const METRICS: usize = 9;
-    pub const TF: usize = 10;
-    pub const SCENE: usize = 11;
-    pub const LOG: usize = 12;
 }

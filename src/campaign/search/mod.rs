@@ -25,7 +25,6 @@ pub mod optimise;
 pub mod page;
 pub mod space;
 
-use crate::signals::Interrupt;
 use self::journal::{EvalJournal, Line};
 use self::objective::{Judge, Objective};
 use self::optimise::{
@@ -40,6 +39,7 @@ use super::record::{run_one, run_values, RunRecord};
 use super::retain::{McapRun, RetainedRun};
 use super::runner::{cap_threads, run_campaign, NoProgress, RunOptions};
 use super::{io_err, Campaign, CampaignError, JsonRetainer, Target};
+use crate::signals::Interrupt;
 use serde::Serialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
