@@ -54,10 +54,20 @@ fn a_renamed_and_a_retyped_field_are_caught() {
     for f in SCHEMA_FILES {
         std::fs::copy(schemas_dir().join(f), dir.join(f)).unwrap();
     }
-    // The fixture: control.proto with `e1_rad` renamed and `xi2_rad_s` stored as float.
-    let fixture =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/control_mismatch.proto");
-    std::fs::copy(&fixture, v1.join("control.proto")).unwrap();
+    // The fixture: control.proto with `e1_rad` renamed and `xi2_rad_s` stored as float,
+    // made from the schema itself so that it follows every other change of it.
+    let control = std::fs::read_to_string(v1.join("control.proto")).unwrap();
+    let mismatch = replace_once(
+        &control,
+        "repeated float e1_rad = 3;",
+        "repeated float e1_err_rad = 3;",
+    );
+    let mismatch = replace_once(
+        &mismatch,
+        "repeated double xi2_rad_s = 2;",
+        "repeated float xi2_rad_s = 2;",
+    );
+    std::fs::write(v1.join("control.proto"), mismatch).unwrap();
     let problems = check_schemas(&compile(&dir)).expect_err("a wrong schema must be rejected");
     let text = problems.join("\n");
     assert!(
@@ -106,4 +116,14 @@ fn the_layout_names_paths_and_topics_come_from_the_registry() {
         assert_eq!(info.schema_name, t.schema_name());
         assert_eq!(info.every_step, t.every_step());
     }
+}
+
+/// `text` with `from` (which must occur exactly once) replaced by `to`.
+fn replace_once(text: &str, from: &str, to: &str) -> String {
+    assert_eq!(
+        text.matches(from).count(),
+        1,
+        "`{from}` once in control.proto"
+    );
+    text.replacen(from, to, 1)
 }
