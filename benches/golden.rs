@@ -43,6 +43,7 @@ fn golden_benches(c: &mut Criterion) {
         lag_s: 0.005,
         lead_s: 0.005,
         ignore: false,
+        single: false,
     };
     let mut group = c.benchmark_group("compare_path");
     for n in [10_000usize, 20_000] {

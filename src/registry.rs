@@ -493,6 +493,15 @@ pub fn state_names() -> Vec<&'static str> {
         .collect()
 }
 
+/// How the value at message path `path` (e.g. `/metrics.ec_j`, `/control/estimator.theta2_hat[1]`)
+/// is stored, if the registry has it.
+pub fn precision_of(path: &str) -> Option<Precision> {
+    SIGNALS
+        .iter()
+        .find(|s| s.paths().iter().any(|p| p == path))
+        .map(|s| s.precision)
+}
+
 /// The registry's signals of `topic`.
 pub fn signals_of(topic: Topic) -> impl Iterator<Item = &'static Signal> {
     SIGNALS.iter().filter(move |s| s.topic == topic)

@@ -529,3 +529,46 @@ fn the_history_page_renders_and_marks_the_regression_night() {
     assert!(problems.is_empty(), "{problems:?}");
     assert!(dom.contains("1 marked as a regression: history-bad"));
 }
+
+#[test]
+fn the_search_page_draws_its_convergence_curves() {
+    use flightbench::campaign::search::{search, SearchOptions};
+    let chromium = chromium();
+    let campaign = fresh_dir("report/search-campaign");
+    run_into(&short_campaign(12), &campaign, 2);
+    let out = fresh_dir("report/search");
+    let opts = SearchOptions {
+        budget: Some(16),
+        seeds: Some(2),
+        threads: Some(2),
+        ..Default::default()
+    };
+    let o = search(campaign.to_str().unwrap(), &out, &opts).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let own = html.replace(flightbench::plot::ECHARTS_JS, "");
+    assert!(
+        !own.contains("src=\"") && !own.contains("<link"),
+        "self-contained"
+    );
+    let series: usize = tag_attr(&html, "div id=\"convergence\"", "data-series")
+        .and_then(|s| s.parse().ok())
+        .expect("the convergence chart states its curves");
+    // Seeded search, unseeded search, plain Monte Carlo.
+    assert_eq!(series, o.result.arms.len());
+    assert_eq!(series, 3);
+    let Probed { dom, log, problems } = load_probed(&chromium, &out, "search.probed.html", &html);
+    assert_eq!(
+        body_attr(&dom, "data-rendered").as_deref(),
+        Some("1"),
+        "{log}"
+    );
+    assert!(problems.is_empty(), "{problems:?}");
+    let chart = &dom[dom.find("id=\"convergence\"").unwrap()..];
+    let chart = &chart[..chart.find("</svg>").expect("the chart drew an SVG")];
+    // One drawn line per curve (the legend draws its own marks on top).
+    assert!(
+        chart.matches("<path").count() >= series,
+        "{} paths",
+        chart.matches("<path").count()
+    );
+}

@@ -211,14 +211,18 @@ fn a_metric_missing_against_the_metrics_module_or_unknown_to_it_is_bad_input() {
 
 #[test]
 fn a_metric_added_with_a_declared_default_is_compared_not_skipped() {
-    // The surrogate goldens predate `time_outside_tables_s`; they stand for its default 0,
-    // which the check compares (it is in the metrics, and counted).
-    let (g, ..) = golden::workflow::load(&golden::default_dir(), "herbst-case1").unwrap();
-    let raw = GoldenMetrics::load(&golden::file::paths(&golden::default_dir(), "herbst-case1").0)
-        .unwrap();
+    // A golden that predates `time_outside_tables_s` (as the surrogate goldens once did)
+    // stands for its default 0, which the check compares (it is in the metrics, and counted):
+    // it still passes, and a run outside the tables would fail it.
+    let older = with_line(&golden_text("herbst-case1"), "time_outside_tables_s", "");
+    let d = golden_with_toml("default-missing", "herbst-case1", &older);
+    let raw = GoldenMetrics::load(&golden::file::paths(&d, "herbst-case1").0).unwrap();
     assert!(!raw.metrics.contains_key("time_outside_tables_s"));
+    let (g, ..) = golden::workflow::load(&d, "herbst-case1").unwrap();
     assert_eq!(g.metrics.get("time_outside_tables_s"), Some(&Some(0.0)));
     assert_eq!(g.metrics.len(), golden::file::metric_specs().len());
+    let (code, stdout, stderr) = check_in(&d, &["herbst-case1"]);
+    assert_eq!(code, Some(0), "{stdout}\n{stderr}");
     // An F-16 golden holds it; a wrong value there fails the check as a moved metric (exit 1).
     let text = golden_text("f16-aoa-ncea");
     let d = golden_with_toml(
@@ -330,7 +334,12 @@ fn set_sample(file: &mut McapFile, topic: &str, k: usize, field: &str, value: f6
         .map(|(i, _)| i)
         .unwrap();
     let mut msg = file.decode(&desc, &file.messages[idx]).unwrap();
-    msg.set_field_by_name(field, prost_reflect::Value::F64(value));
+    // In the field's own type: a derived signal is stored as float.
+    let v = match desc.get_field_by_name(field).map(|f| f.kind()) {
+        Some(prost_reflect::Kind::Float) => prost_reflect::Value::F32(value as f32),
+        _ => prost_reflect::Value::F64(value),
+    };
+    msg.set_field_by_name(field, v);
     file.messages[idx].data = msg.encode_to_vec();
 }
 

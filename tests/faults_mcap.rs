@@ -430,7 +430,12 @@ fn zero_crcs_are_reported_as_not_computed_never_as_validated() {
     // The complete file says the opposite for each.
     let (code, out, _) = flightbench(&["inspect", s(full_file())]);
     assert_eq!(code, Some(0));
-    assert!(out.contains("(CRCs validated (46))"), "{out}");
+    let chunks = read_file(full_file()).unwrap().statistics.chunk_count;
+    assert!(chunks > 1);
+    assert!(
+        out.contains(&format!("(CRCs validated ({chunks}))")),
+        "{out}"
+    );
     assert!(out.contains("attachments: 2 (CRCs validated (2))"), "{out}");
 }
 

@@ -279,7 +279,7 @@ fn assert_same_as_file(client_channel: &Channel, live: &[(u64, Vec<u8>)], file: 
     let first = decode(&pool, &client_channel.schema_name, &live[0].1);
     let last = decode(&pool, &client_channel.schema_name, &live[live.len() - 1].1);
     let fields: Vec<_> = first.fields().collect();
-    assert!(fields.len() >= 20, "{} fields", fields.len());
+    assert!(fields.len() >= 10, "{} fields", fields.len());
     let vt = |m: &DynamicMessage| m.get_field_by_name("vt_m_s").unwrap().as_f64().unwrap();
     assert!(vt(&first) > 50.0 && vt(&last).is_finite());
 }

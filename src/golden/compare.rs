@@ -351,6 +351,7 @@ mod tests {
             lag_s: lag,
             lead_s: lag,
             ignore: false,
+            single: false,
         }
     }
 

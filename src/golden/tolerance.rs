@@ -12,6 +12,7 @@
 //! actuator's episode count). The built-in defaults come first, then a golden file's own
 //! rules in file order; a later rule overrides only the fields it sets.
 
+use crate::registry::Precision;
 use serde::{Deserialize, Serialize};
 
 /// One path rule as written in a golden file (`[[tolerances.path]]`).
@@ -65,13 +66,35 @@ pub struct PathTolerance {
     pub lag_s: f64,
     pub lead_s: f64,
     pub ignore: bool,
+    /// The signal is stored in single precision (`float`, the registry's
+    /// [`Precision::Float`]): the band widens by the storage's resolution.
+    pub single: bool,
 }
 
 impl PathTolerance {
-    /// The half-width of the band around golden value `g`.
+    /// The half-width of the band around golden value `g`. For a signal stored as `float`
+    /// both the golden and the actual value were rounded to the nearest `f32`, each by at most
+    /// half its spacing, so two values within the band before storage are within the band plus
+    /// one spacing (taken at the band's outer edge) after it: a change smaller than the band
+    /// never fails by rounding alone.
     pub fn band(&self, g: f64) -> f64 {
-        self.abs.max(self.rel * g.abs())
+        let b = self.abs.max(self.rel * g.abs());
+        if self.single {
+            b + f32_spacing(g.abs() + b)
+        } else {
+            b
+        }
     }
+}
+
+/// The distance from `x` (≥ 0) to the next larger `f32`, at the `f32` nearest `x`.
+fn f32_spacing(x: f64) -> f64 {
+    let f = x as f32;
+    if !f.is_finite() {
+        return 0.0;
+    }
+    let next = f32::from_bits(f.to_bits() + 1);
+    f64::from(next) - f64::from(f)
 }
 
 /// The effective tolerance of one metric.
@@ -171,6 +194,7 @@ impl Tolerances {
             lag_s: 0.0,
             lead_s: 0.0,
             ignore: false,
+            single: crate::registry::precision_of(path) == Some(Precision::Float),
         };
         for r in self.paths.iter().filter(|r| matches(&r.path, path)) {
             t.abs = r.abs.unwrap_or(t.abs);
@@ -323,10 +347,31 @@ mod tests {
             lag_s: 0.0,
             lead_s: 0.0,
             ignore: false,
+            single: false,
         };
         assert_eq!(t.band(1.0), 0.1);
         assert_eq!(t.band(-100.0), 1.0);
         assert_eq!(t.band(0.0), 0.1);
+    }
+
+    #[test]
+    fn a_float_signal_band_covers_its_storage_rounding() {
+        let t = Tolerances::new(&ToleranceRules::default());
+        // `/metrics.ec_j` is stored as float, `/plant/state.alpha_rad` (a state) as double.
+        let e = t.path("/metrics.ec_j");
+        let a = t.path("/plant/state.alpha_rad");
+        assert!(e.single && !a.single);
+        // Two values within the band before storage, rounded to f32, stay within it.
+        let band0 = PathTolerance { single: false, ..e };
+        let g = 321_888.23_f64;
+        for k in 0..1000 {
+            let x = g + band0.band(g) * (k as f64 / 1000.0);
+            let (gs, xs) = (f64::from(g as f32), f64::from(x as f32));
+            assert!((xs - gs).abs() <= e.band(gs), "{g} vs {x}");
+        }
+        // At 3.2e5 one f32 step is 1/32: the widening is that step, no more.
+        assert_eq!(e.band(g) - band0.band(g), 1.0 / 32.0);
+        assert_eq!(a.band(1.0), PathTolerance { single: false, ..a }.band(1.0));
     }
 
     #[test]
