@@ -44,6 +44,11 @@ jobs:
       - name: Compare with the baseline
         run: |
           if [ -f baseline/manifest.json ]; then
+            # The report's headline gets the verdict against the baseline (exit 1 = regression,
+            # judged by the compare below; 2 = bad input, which stops here).
+            rc=0
+            ./target/release/flightbench campaign report campaign-out --baseline baseline || rc=$?
+            [ "$rc" -le 1 ] || exit "$rc"
             ./target/release/flightbench campaign compare campaign-out --baseline baseline \
               --markdown-out verdict.md --json-out verdict.json
           else
