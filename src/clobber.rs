@@ -50,6 +50,14 @@ pub(crate) fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
     false
 }
 
+/// Do `a` and `b` name the same existing file or directory (by device and inode)?
+pub(crate) fn same_path(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => same_file(&x, &y),
+        _ => false,
+    }
+}
+
 /// `path` made absolute and free of `.`/`..` and symbolic links as far as it exists (the
 /// missing tail is appended as written).
 fn resolve(path: &Path) -> PathBuf {

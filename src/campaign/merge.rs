@@ -147,7 +147,7 @@ pub fn merge(
     }
     records.sort_by_key(|r| r.index);
 
-    if let Some(d) = dirs.iter().find(|d| same_dir(d, out)) {
+    if let Some(d) = dirs.iter().find(|d| crate::clobber::same_path(d, out)) {
         return Err(CampaignError::Usage {
             message: format!(
                 "{}: --out is one of the merged directories ({}); choose a new directory",
@@ -280,12 +280,4 @@ fn write_merged(
     super::report::write_report(out, &manifest.spec, &summary, records, None)?;
     manifest.write(out)?;
     Ok(summary)
-}
-
-/// Do two paths name one directory (also through `.`/`..` or links)?
-fn same_dir(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }

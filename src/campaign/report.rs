@@ -57,12 +57,8 @@ pub const OVERLAID_RUNS: usize = 5;
 /// Points of a CDF line (thinned evenly beyond this).
 const CDF_POINTS: usize = 400;
 
-pub(crate) fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
+/// HTML text or attribute content: the one escape of every page.
+pub(crate) use crate::plot::escape_html as esc;
 
 pub(crate) fn fmt_num(v: Option<f64>) -> String {
     match v {

@@ -308,7 +308,7 @@ fn open_input(
                 output::MANIFEST
             )));
         }
-        if same_dir(p, out) {
+        if crate::clobber::same_path(p, out) {
             return Err(usage(format!(
                 "--out {}: is the campaign directory; choose another directory",
                 out.display()
@@ -360,13 +360,6 @@ fn whole(d: CampaignDir) -> Result<CampaignDir, CampaignError> {
         )));
     }
     Ok(d)
-}
-
-fn same_dir(a: &Path, b: &Path) -> bool {
-    match (std::fs::metadata(a), std::fs::metadata(b)) {
-        (Ok(x), Ok(y)) => crate::clobber::same_file(&x, &y),
-        _ => false,
-    }
 }
 
 /// Search for the worst case of the campaign `input` into `out`.
