@@ -697,60 +697,65 @@ fn a_zero_log_rate_is_refused() {
     assert!(e.to_string().contains("`log_every_steps` = 0"), "{e}");
 }
 
-/// Logging on a second thread (`run --mcap`) writes the very bytes the same-thread sink writes,
-/// also for a run that diverges (the frames, their order and the end record are the same).
+/// Compressing on a second thread (`run --mcap`) writes the very bytes that compressing on the
+/// simulating thread writes (campaigns), whole file and summary included, also for a run that
+/// diverges, with small chunks (many hand-overs, buffers reused) and without compression.
 #[test]
-fn a_sink_on_a_second_thread_writes_the_same_bytes() {
+fn chunks_compressed_on_a_second_thread_are_the_same_bytes() {
     use std::io::Cursor;
-    for (name, overrides) in [
-        ("herbst-case1", vec![]),
-        ("herbst-case1", vec!["controller.gamma1=1e6".to_string()]),
+    for (name, overrides, chunk_size, compress) in [
+        ("herbst-case1", vec![], 512 << 10, true),
+        (
+            "herbst-case1",
+            vec!["controller.gamma1=1e6".to_string()],
+            512 << 10,
+            true,
+        ),
+        ("aoa-ncea", vec!["duration_s=3".to_string()], 4 << 10, true),
+        (
+            "aoa-ncea",
+            vec!["duration_s=3".to_string()],
+            64 << 10,
+            false,
+        ),
     ] {
         let sc = Scenario::load(name, &overrides).expect("scenario");
         let prov = Provenance::of_scenario(&sc);
-        let new_sink =
-            || McapSink::new(Cursor::new(Vec::new()), &sc, &prov, McapOptions::default()).unwrap();
-        let mut same = new_sink();
-        let r1 = run_scenario(&sc, &mut [&mut same]).expect("run");
-        let (_, a) = same.finish_into_inner(&RunEnd::of(&r1)).unwrap();
-        let mut bg = new_sink().in_background().unwrap();
-        let r2 = run_scenario(&sc, &mut [&mut bg]).expect("run");
+        let options = McapOptions {
+            chunk_size,
+            compress,
+            ..McapOptions::default()
+        };
+        assert!(
+            options.compression_thread,
+            "the default compresses on a second thread"
+        );
+        let write = |options: McapOptions| {
+            let mut sink = McapSink::new(Cursor::new(Vec::new()), &sc, &prov, options).unwrap();
+            let r = run_scenario(&sc, &mut [&mut sink]).expect("run");
+            let (summary, out) = sink.finish_into_inner(&RunEnd::of(&r)).unwrap();
+            (r, summary, out.into_inner())
+        };
+        let (r1, s1, a) = write(options);
+        let (r2, s2, b) = write(options.single_threaded());
         assert_eq!(
             r1.divergence.is_some(),
-            overrides.len() == 1,
+            overrides.len() == 1 && name == "herbst-case1",
             "{name} {overrides:?}"
         );
-        let (s2, b) = bg
-            .join()
-            .unwrap()
-            .finish_into_inner(&RunEnd::of(&r2))
-            .unwrap();
         assert_eq!(r1.steps, r2.steps, "{name}");
-        assert!(s2.samples > 10, "{name}: {} samples", s2.samples);
-        let (a, b) = (a.into_inner(), b.into_inner());
-        // Everything up to the summary section — header, schemas, channels, metadata,
-        // attachments, every chunk and message index, the data-end CRC — byte for byte. (The
-        // `mcap` crate orders the summary's schema records by hash map, differently per
-        // writer even on one thread, so the summary is compared by content.)
-        let summary_start = |f: &[u8]| {
-            let at = f.len() - 8 - 29 + 9;
-            u64::from_le_bytes(f[at..at + 8].try_into().unwrap()) as usize
-        };
-        let (sa, sb) = (summary_start(&a), summary_start(&b));
-        assert_eq!(sa, sb, "{name}: data sections of different length");
-        assert!(a[..sa] == b[..sb], "{name}: data sections differ");
-        assert_eq!(a.len(), b.len(), "{name}");
-        let stats = |bytes: Vec<u8>, file: &str| {
-            let p = out_path(file);
-            std::fs::write(&p, bytes).unwrap();
-            let f = read_file(&p).expect("read back");
-            (f.statistics, f.chunk_indexes.len(), f.message_index_count)
-        };
-        assert_eq!(
-            stats(a, "same-thread.mcap"),
-            stats(b, "second-thread.mcap"),
-            "{name}"
-        );
+        assert_eq!(s1, s2, "{name}");
+        assert!(s1.samples > 10, "{name}: {} samples", s1.samples);
+        assert!(a == b, "{name} {overrides:?}: the files differ");
+        let p = out_path("second-thread.mcap");
+        std::fs::write(&p, &a).unwrap();
+        let f = read_file(&p).expect("read back");
+        assert_eq!(f.statistics.message_count, s1.message_count, "{name}");
+        assert_eq!(f.chunk_indexes.len() as u32, s1.chunk_count, "{name}");
+        assert_eq!(f.decode_all().unwrap(), s1.message_count, "{name}");
+        if chunk_size == 4 << 10 {
+            assert!(s1.chunk_count > 100, "{name}: {} chunks", s1.chunk_count);
+        }
     }
 }
 

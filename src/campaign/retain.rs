@@ -160,8 +160,14 @@ impl McapRun {
             .unwrap_or_else(|| "run.mcap".into());
         let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
         let prov = campaign_provenance(campaign, scenario, values);
-        let sink = McapSink::create(&tmp, true, scenario, &prov, McapOptions::default())
-            .map_err(|e| io_err(&tmp, e))?;
+        let sink = McapSink::create(
+            &tmp,
+            true,
+            scenario,
+            &prov,
+            McapOptions::default().single_threaded(),
+        )
+        .map_err(|e| io_err(&tmp, e))?;
         Ok(Self {
             sink,
             tmp,

@@ -126,10 +126,7 @@ fn mcap_sink(
         log_every_steps: every,
         ..McapOptions::default()
     };
-    // Logging stays on this thread: handing the frames to a writer thread
-    // (`McapSink::in_background`) measured slower on a loaded 2-core host
-    // (`benches/telemetry.rs`: 125 vs 93 ms for 30 s of Herbst; the writer thread alone does
-    // about 4× the simulation's work, so it cannot overlap much).
+    // The default options compress and write the chunks on a second thread.
     Ok(McapSink::create(path, force, sc, &provenance, options)?)
 }
 

@@ -8,10 +8,10 @@
 //! * [`writer`] — [`McapSink`], a [`crate::sim::runner::Sink`] that writes zstd-chunked,
 //!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
 //!   transforms, a scene, log events).
-//!   I/O errors are errors, never panics: the `mcap` writer writes through a guard that keeps
-//!   the first error from it, and a failed file is removed. [`background`] runs the sink on a
-//!   second thread, writing the same bytes (measured slower than the simulating thread, so
-//!   `run --mcap` does not use it).
+//!   I/O errors are errors, never panics: the file is written through a guard that keeps
+//!   the first error from it, and a failed file is removed. `container` is the MCAP writer
+//!   underneath: messages are framed into chunks on the simulating thread, and the chunks are
+//!   compressed and written on a second one.
 //! * [`live`] — the same channels streamed to the Foxglove app while a run flies (Foxglove
 //!   WebSocket protocol), paced at real time.
 //! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
@@ -37,7 +37,7 @@
 //! # Ok(()) }
 //! ```
 
-pub mod background;
+mod container;
 pub mod convert;
 pub mod error;
 pub mod export;
@@ -50,7 +50,6 @@ pub mod topics;
 pub mod trace;
 pub mod writer;
 
-pub use background::BackgroundSink;
 pub use error::TelemetryError;
 pub use provenance::Provenance;
 pub use writer::{ChannelSink, McapOptions, McapSink, RunEnd, WriteSummary};

@@ -1,22 +1,26 @@
 //! The MCAP sink: every channel of every frame to a zstd-chunked, fully indexed MCAP file.
 //!
 //! Hot path: messages are refilled in place ([`super::convert`]), encoded into one reused
-//! buffer and written with pre-registered channel ids (`write_to_known_channel`).
+//! buffer and framed into the open chunk of the [`Container`] with pre-registered channel ids;
+//! full chunks are compressed and written on a second thread unless
+//! [`McapOptions::compression_thread`] is off.
 //! A run ends with [`McapSink::finish`], which must be called explicitly — also after a
 //! divergence or an interruption — and reports any error met while logging: the sink writes
 //! a final `foxglove.Log` record saying why the run ended, then the summary and indexes.
 //!
-//! I/O errors (a full disk, a vanished device) are errors, never panics: the `mcap` writer
-//! writes through a [`Guarded`] output that records the first error, swallows every byte after
-//! it and answers seeks from its own position count, so the `mcap` crate never sees the error
-//! (after one it would panic on the next call or on drop). The sink stops logging at the next
-//! frame and [`McapSink::finish`] reports the error with the file's path.
+//! I/O errors (a full disk, a vanished device) are errors, never panics: the file is written
+//! through a [`Guarded`] output that records the first error and swallows every byte after it
+//! (for the `mcap` crate's writer, used by `recover`, it also answers seeks from its own
+//! position count: after an error that writer would panic on the next call or on drop). The
+//! sink stops logging at the next frame and [`McapSink::finish`] reports the error with the
+//! file's path.
 //!
 //! [`McapSink::create`] writes to a temporary `NAME.PID.partial` beside the file and moves it
 //! into place only when the file is complete; a failed or abandoned file is removed (so a full
 //! disk is not left full), and only a killed process leaves the partial file behind — for
 //! `flightbench recover` ([`super::recover`]).
 
+use super::container::{ChunkOptions, Container, WorkerStopped};
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
 use super::provenance::{
@@ -31,9 +35,6 @@ use crate::sim::closed_loop::Frame;
 use crate::sim::runner::{metric_sample, RunResult, Sink};
 use crate::sim::scenario::Scenario;
 use foxglove::messages::log::Level;
-use mcap::records::MessageHeader;
-use std::borrow::Cow;
-use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -57,7 +58,7 @@ impl IoFault {
         })
     }
 
-    fn record(&self, e: &std::io::Error) {
+    pub(super) fn record(&self, e: &std::io::Error) {
         let _ = self.0.set((e.kind(), e.raw_os_error(), e.to_string()));
     }
 }
@@ -264,11 +265,16 @@ impl Drop for PartialFile {
     }
 }
 
-/// Writer options. Defaults: zstd level 1 (the full-precision doubles of a run gain only ~6 %
-/// from level 3 at 2.5× the compression time), single-threaded compression (campaigns run one
-/// simulation per core), chunks of 512 KiB: a chunk that fits zstd's level-1 window (512 KiB)
-/// is compressed without the window wrapping (`benches/telemetry.rs`: 2 % faster than 4 MiB
-/// chunks for the logged 30 s Herbst run, for a file 0.2 % larger).
+/// Writer options. Defaults (`benches/telemetry.rs`, README "Telemetry"):
+///
+/// * zstd level 1 with a minimum match of 4 bytes and a 2^14-entry hash table: the doubles and
+///   floats of a run repeat in short byte runs (exponents, high mantissa bytes, protobuf tags)
+///   that level 1's 6-byte minimum misses — 6 % smaller chunks for 7 % more compression time;
+///   level 3 would save 5 % more for 1.6× the time;
+/// * chunks of 512 KiB (zstd's level-1 window: a chunk is compressed without the window
+///   wrapping);
+/// * compression on a second thread (`compression_thread`): the simulating thread only encodes
+///   and frames messages. Campaigns, which run one simulation per core, turn it off.
 ///
 /// `log_every_steps` = K > 1 logs the per-step topics at every K-th integration sample only
 /// (from t = 0, plus always the run's last sample), for small files at a lower rate: a
@@ -278,8 +284,13 @@ impl Drop for PartialFile {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct McapOptions {
     pub compress: bool,
-    pub compression_level: u32,
-    pub compression_threads: u32,
+    pub compression_level: i32,
+    /// zstd minimum match length (0 = the level's own).
+    pub zstd_min_match: u32,
+    /// zstd hash table size, log2 (0 = the level's own).
+    pub zstd_hash_log: u32,
+    /// Compress and write chunks on a thread of their own (the file is the same either way).
+    pub compression_thread: bool,
     pub chunk_size: u64,
     pub log_every_steps: u64,
 }
@@ -289,9 +300,31 @@ impl Default for McapOptions {
         Self {
             compress: true,
             compression_level: 1,
-            compression_threads: 0,
+            zstd_min_match: 4,
+            zstd_hash_log: 14,
+            compression_thread: true,
             chunk_size: 512 << 10,
             log_every_steps: 1,
+        }
+    }
+}
+
+impl McapOptions {
+    /// The same on the calling thread only (campaigns: one simulation per core).
+    pub fn single_threaded(self) -> Self {
+        Self {
+            compression_thread: false,
+            ..self
+        }
+    }
+
+    fn chunks(&self) -> ChunkOptions {
+        ChunkOptions {
+            zstd_level: self.compress.then_some(self.compression_level),
+            zstd_min_match: self.zstd_min_match,
+            zstd_hash_log: self.zstd_hash_log,
+            chunk_size: usize::try_from(self.chunk_size).unwrap_or(usize::MAX),
+            compression_thread: self.compression_thread,
         }
     }
 }
@@ -344,9 +377,9 @@ struct Events {
 }
 
 /// An MCAP file being written from frames.
-pub struct McapSink<W: Write + Seek> {
+pub struct McapSink<W: Write + Send + 'static> {
     /// The file; `None` for channel sinks without a file ([`McapSink::without_file`]).
-    writer: Option<mcap::Writer<Guarded<W>>>,
+    writer: Option<Container<W>>,
     finished: bool,
     /// The first I/O error of the output (the sink stops at the next frame after one).
     fault: IoFault,
@@ -450,14 +483,15 @@ fn check_every(options: &McapOptions) -> Result<(), TelemetryError> {
     Ok(())
 }
 
-fn write_err(topic: &str) -> impl FnOnce(mcap::McapError) -> TelemetryError + '_ {
-    move |source| TelemetryError::Write {
-        topic: topic.to_string(),
-        source,
+/// The compression thread of `file` stopped: an error naming the file.
+fn stopped(file: &Path) -> impl FnOnce(WorkerStopped) -> TelemetryError + '_ {
+    move |WorkerStopped| TelemetryError::Worker {
+        path: file.to_path_buf(),
+        reason: String::from("the chunk compression thread stopped"),
     }
 }
 
-impl<W: Write + Seek> McapSink<W> {
+impl<W: Write + Send + 'static> McapSink<W> {
     /// Start a file on `out`: header, schemas, channels, provenance metadata and the scenario and
     /// airframe attachments (all before the first message, so chunking is undisturbed).
     pub fn new(
@@ -483,17 +517,14 @@ impl<W: Write + Seek> McapSink<W> {
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
         check_every(&options)?;
-        let opts = mcap::WriteOptions::new()
-            .compression(options.compress.then_some(mcap::Compression::Zstd))
-            .compression_level(options.compression_level)
-            .compression_threads(options.compression_threads)
-            .chunk_size(Some(options.chunk_size))
-            .library(format!("flightbench {}", super::provenance::CRATE_VERSION));
         let out = Guarded::new(out);
         let fault = out.fault().clone();
-        let mut writer = opts.create(out).map_err(write_err("<header>"))?;
+        let topics = topics::all();
+        let library = format!("flightbench {}", super::provenance::CRATE_VERSION);
+        let mut writer = Container::new(out, &library, topics.len(), options.chunks())
+            .map_err(|e| TelemetryError::io(name, e))?;
         let mut channel_ids = Vec::new();
-        for t in &topics::all() {
+        for t in &topics {
             if t.descriptor_set.is_empty() {
                 return Err(TelemetryError::MissingSchema {
                     topic: t.topic.to_string(),
@@ -502,40 +533,32 @@ impl<W: Write + Seek> McapSink<W> {
             }
             let schema = writer
                 .add_schema(t.schema_name, "protobuf", &t.descriptor_set)
-                .map_err(write_err(t.topic))?;
+                .map_err(stopped(name))?;
             let id = writer
-                .add_channel(schema, t.topic, "protobuf", &BTreeMap::new())
-                .map_err(write_err(t.topic))?;
+                .add_channel(schema, t.topic, "protobuf")
+                .map_err(stopped(name))?;
             channel_ids.push(id);
         }
+        let mut metadata = provenance.metadata();
+        if options.log_every_steps > 1 {
+            metadata.insert(
+                LOG_EVERY_STEPS_KEY.to_string(),
+                options.log_every_steps.to_string(),
+            );
+        }
         writer
-            .write_metadata(&mcap::records::Metadata {
-                name: METADATA_NAME.to_string(),
-                metadata: {
-                    let mut m = provenance.metadata();
-                    if options.log_every_steps > 1 {
-                        m.insert(
-                            LOG_EVERY_STEPS_KEY.to_string(),
-                            options.log_every_steps.to_string(),
-                        );
-                    }
-                    m
-                },
-            })
-            .map_err(write_err("<metadata>"))?;
-        for (name, text) in [
+            .metadata(
+                METADATA_NAME,
+                metadata.iter().map(|(k, v)| (k.as_str(), v.as_str())),
+            )
+            .map_err(stopped(name))?;
+        for (attachment, text) in [
             (SCENARIO_ATTACHMENT, &provenance.scenario_toml),
             (AIRFRAME_ATTACHMENT, &provenance.airframe_toml),
         ] {
             writer
-                .attach(&mcap::Attachment {
-                    log_time: 0,
-                    create_time: 0,
-                    name: name.to_string(),
-                    media_type: "application/toml".to_string(),
-                    data: Cow::Borrowed(text.as_bytes()),
-                })
-                .map_err(write_err("<attachment>"))?;
+                .attachment(0, 0, attachment, "application/toml", text.as_bytes())
+                .map_err(stopped(name))?;
         }
         if let Some(e) = fault.error() {
             return Err(TelemetryError::io(name, e));
@@ -546,7 +569,7 @@ impl<W: Write + Seek> McapSink<W> {
     /// The frame → message part shared by the file and the channel sinks: metrics, events,
     /// flight path; starts with the aircraft scene.
     fn recorder(
-        writer: Option<mcap::Writer<Guarded<W>>>,
+        writer: Option<Container<W>>,
         fault: IoFault,
         name: &Path,
         scenario: &Scenario,
@@ -628,16 +651,8 @@ impl<W: Write + Seek> McapSink<W> {
             return Ok(());
         };
         writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id: self.channel_ids[index],
-                    sequence,
-                    log_time: ns,
-                    publish_time: ns,
-                },
-                &self.buf,
-            )
-            .map_err(write_err(topic.name()))
+            .message(self.channel_ids[index], sequence, ns, ns, &self.buf)
+            .map_err(stopped(&self.name))
     }
 
     /// Send every message written from now on also to `sink` (e.g. a live view): the same
@@ -880,9 +895,8 @@ impl<W: Write + Seek> McapSink<W> {
     pub fn finish_into_inner(mut self, end: &RunEnd) -> Result<(WriteSummary, W), TelemetryError> {
         let (logging_error, tail) = self.write_tail(end);
         self.finished = true;
-        let mut writer = self.writer.take().ok_or(TelemetryError::Finished)?;
-        let summary = writer.finish().map_err(write_err("<summary>"));
-        let out = writer.into_inner();
+        let writer = self.writer.take().ok_or(TelemetryError::Finished)?;
+        let (finished, out) = writer.finish().map_err(stopped(&self.name))?;
         // An I/O error is the cause of whatever failed after it: reported first.
         if let Some(e) = out.fault().error() {
             return Err(TelemetryError::io(&self.name, e));
@@ -892,32 +906,28 @@ impl<W: Write + Seek> McapSink<W> {
             return Err(e);
         }
         tail?;
-        let summary = summary?;
-        let stats = summary.stats.unwrap_or_default();
         let messages = self
             .topics
             .iter()
             .zip(&self.channel_ids)
-            .map(|(t, id)| {
-                (
-                    t.topic.to_string(),
-                    stats.channel_message_counts.get(id).copied().unwrap_or(0),
-                )
+            .map(|(t, &id)| {
+                let n = finished.channel_message_counts[usize::from(id)];
+                (t.topic.to_string(), n)
             })
             .collect();
         Ok((
             WriteSummary {
                 samples: self.samples,
                 messages,
-                message_count: stats.message_count,
-                chunk_count: stats.chunk_count,
+                message_count: finished.message_count,
+                chunk_count: finished.chunk_count,
             },
             out,
         ))
     }
 }
 
-impl<W: Write + Seek> Sink for McapSink<W> {
+impl<W: Write + Send + 'static> Sink for McapSink<W> {
     /// Log the frame; after the first error (also an I/O error of the output) the sink stops
     /// writing and keeps the error for [`McapSink::finish`].
     fn observe(&mut self, frame: &Frame) {
