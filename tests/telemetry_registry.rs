@@ -92,8 +92,6 @@ fn the_layout_names_paths_and_topics_come_from_the_registry() {
     assert_eq!(N_STATES, N_CLOSED);
     assert_eq!(N_PLANT + layout::N_CTRL, N_STATES);
     assert_eq!(idx::DELTA, Slot::Delta.offset());
-    assert_eq!(N_PLANT + layout::U_C, Slot::Uc.offset());
-    assert_eq!(N_PLANT + layout::REF, Slot::SigmaR.offset());
     // One name per state, the same in the plant, the controller and the registry.
     let names = registry::state_names();
     assert_eq!(&names[..N_PLANT], &STATE_NAMES[..]);
@@ -104,10 +102,10 @@ fn the_layout_names_paths_and_topics_come_from_the_registry() {
     assert_eq!(paths[idx::H], "/plant/state.altitude_m");
     assert_eq!(paths[idx::DELTA + 3], "/plant/actuators.dyl.position_rad");
     assert_eq!(
-        paths[N_PLANT + layout::U_C_DOT + 6],
+        paths[Slot::UcDot.offset() + 6],
         "/plant/actuators.dzr.u_c_dot_rad_s"
     );
-    assert_eq!(paths[N_PLANT + layout::REF + 2], "/reference.ps_r_rad_s");
+    assert_eq!(paths[Slot::PsR.offset()], "/reference.ps_r_rad_s");
     // The file's channels are the topic enum, in order.
     let all = topics::all();
     assert_eq!(all.len(), Topic::ALL.len());

@@ -318,16 +318,10 @@ impl Controller {
             // Regressor filter (14) on every element of W1 and W2 (only the NCEA uses it).
             if self.uses_ii_observer() {
                 let rf: &SecondOrderFilter = &cfg.regressor_filter;
-                for i in 0..N_W {
-                    let w = if i < 10 {
-                        mf.w1[(i / 5, i % 5)]
-                    } else {
-                        mf.w2[((i - 10) / 5, (i - 10) % 5)]
-                    };
-                    let (d, dd) = rf.derivative(xc[WBAR + i], xc[WBAR_DOT + i], w);
-                    dx[WBAR + i] = d;
-                    dx[WBAR_DOT + i] = dd;
-                }
+                // Row-major W1 and W2 (the slots' order): the columns of their transposes.
+                let (w1t, w2t) = (mf.w1.transpose(), mf.w2.transpose());
+                filter_slots(rf, xc, dx, Slot::Wbar1, Slot::Wbar1Dot, w1t.as_slice());
+                filter_slots(rf, xc, dx, Slot::Wbar2, Slot::Wbar2Dot, w2t.as_slice());
             }
 
             // Estimators.
@@ -376,11 +370,9 @@ impl Controller {
 
             // Reference models (§5.5).
             let rf = &cfg.reference_filter;
-            for (i, input) in [cmd.alpha_d, cmd.beta_d, cmd.ps_d].into_iter().enumerate() {
-                let (d, dd) = rf.derivative(xc[REF + i], xc[REF_DOT + i], input);
-                dx[REF + i] = d;
-                dx[REF_DOT + i] = dd;
-            }
+            let sigma_d = [cmd.alpha_d, cmd.beta_d];
+            filter_slots(rf, xc, dx, Slot::SigmaR, Slot::SigmaRDot, &sigma_d);
+            filter_slots(rf, xc, dx, Slot::PsR, Slot::PsRDot, &[cmd.ps_d]);
         }
 
         ControllerSignals {
@@ -432,5 +424,26 @@ impl Controller {
             d2dot += mf.d2 * qbar_rate;
         }
         (d1dot, d2dot)
+    }
+}
+
+/// A second-order filter on every state of `pos` (velocity states `vel`) driven by `inputs`
+/// (one per state): writes the derivatives of both slots into `dx`.
+fn filter_slots(
+    filter: &SecondOrderFilter,
+    xc: &[f64],
+    dx: &mut [f64],
+    pos: Slot,
+    vel: Slot,
+    inputs: &[f64],
+) {
+    let x = StateView::new(xc);
+    let (p, v) = (x.slot(pos), x.slot(vel));
+    debug_assert!(p.len() == inputs.len() && v.len() == inputs.len());
+    let mut d = StateViewMut::new(dx);
+    for (i, &u) in inputs.iter().enumerate() {
+        let (dp, dv) = filter.derivative(p[i], v[i], u);
+        d.slot(pos)[i] = dp;
+        d.slot(vel)[i] = dv;
     }
 }

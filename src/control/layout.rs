@@ -1,24 +1,25 @@
 //! Layout of the controller's part of the closed-loop state vector (MODEL.md §7: 95 states),
-//! produced from the signal registry ([`crate::registry`]): the offsets below are the registry's
-//! slots, so reordering the registry moves them all.
+//! produced from the signal registry ([`crate::registry`]): every state is addressed by its
+//! registry slot through [`StateView`] / [`StateViewMut`], never by an offset kept here, so
+//! reordering the registry moves them all.
 //!
-//! | offset | size | content (NCEA) | CEA (54) |
+//! | slot | size | content (NCEA) | CEA (54) |
 //! |---|---|---|---|
-//! | `SIGMA_HAT` | 2 | state filter sigma_hat (7) | same |
-//! | `OMEGA_HAT` | 3 | state filter omega_hat (7) | same |
-//! | `PHI0` | 5 | observer state phi0 (15) | eta_hat |
-//! | `WBAR` | 25 | regressor filter (14) outputs: W1 row-major, then W2 | unused |
-//! | `WBAR_DOT` | 25 | their derivatives | unused |
-//! | `PHI1` | 3 | estimator state phi1 (37) | theta1_hat |
-//! | `PHI2` | 3 | estimator state phi2 (41) | theta2_hat |
-//! | `OMEGA_BAR_R` | 2 | virtual-control command filter output [qs_r, rs_r] | same |
-//! | `OMEGA_BAR_R_DOT` | 2 | its derivative | same |
-//! | `U_C` | 7 | command filter (29) output | same |
-//! | `U_C_DOT` | 7 | its derivative | same |
-//! | `XI1` | 2 | auxiliary filter (23) | same |
-//! | `XI2` | 3 | auxiliary filter (30) | same |
-//! | `REF` | 3 | reference models [alpha_r, beta_r, ps_r] | same |
-//! | `REF_DOT` | 3 | their derivatives | same |
+//! | `SigmaHat` | 2 | state filter sigma_hat (7) | same |
+//! | `OmegaHat` | 3 | state filter omega_hat (7) | same |
+//! | `Phi0` | 5 | observer state phi0 (15) | eta_hat |
+//! | `Wbar1`, `Wbar2` | 10, 15 | regressor filter (14) outputs, row-major | unused |
+//! | `Wbar1Dot`, `Wbar2Dot` | 10, 15 | their derivatives | unused |
+//! | `Phi1` | 3 | estimator state phi1 (37) | theta1_hat |
+//! | `Phi2` | 3 | estimator state phi2 (41) | theta2_hat |
+//! | `OmegaBarR` | 2 | virtual-control command filter output [qs_r, rs_r] | same |
+//! | `OmegaBarRDot` | 2 | its derivative | same |
+//! | `Uc` | 7 | command filter (29) output | same |
+//! | `UcDot` | 7 | its derivative | same |
+//! | `Xi1` | 2 | auxiliary filter (23) | same |
+//! | `Xi2` | 3 | auxiliary filter (30) | same |
+//! | `SigmaR`, `PsR` | 2, 1 | reference models [alpha_r, beta_r], ps_r | same |
+//! | `SigmaRDot`, `PsRDot` | 2, 1 | their derivatives | same |
 
 use crate::registry::{self, Slot, N_PLANT_STATES};
 
@@ -27,36 +28,8 @@ const fn at(slot: Slot) -> usize {
     slot.offset() - N_PLANT_STATES
 }
 
-pub const SIGMA_HAT: usize = at(Slot::SigmaHat);
-pub const OMEGA_HAT: usize = at(Slot::OmegaHat);
-pub const PHI0: usize = at(Slot::Phi0);
-/// W1 (10) then W2 (15).
-pub const WBAR: usize = at(Slot::Wbar1);
-pub const WBAR_DOT: usize = at(Slot::Wbar1Dot);
-pub const PHI1: usize = at(Slot::Phi1);
-pub const PHI2: usize = at(Slot::Phi2);
-pub const OMEGA_BAR_R: usize = at(Slot::OmegaBarR);
-pub const OMEGA_BAR_R_DOT: usize = at(Slot::OmegaBarRDot);
-pub const U_C: usize = at(Slot::Uc);
-pub const U_C_DOT: usize = at(Slot::UcDot);
-pub const XI1: usize = at(Slot::Xi1);
-pub const XI2: usize = at(Slot::Xi2);
-/// `[alpha_r, beta_r, ps_r]`: sigma_r (2) then ps_r.
-pub const REF: usize = at(Slot::SigmaR);
-pub const REF_DOT: usize = at(Slot::SigmaRDot);
 /// Number of controller states.
 pub const N_CTRL: usize = registry::N_STATES - N_PLANT_STATES;
-/// Number of regressor elements filtered by (14): 10 of W1 and 15 of W2.
-pub const N_W: usize = Slot::Wbar1.size() + Slot::Wbar2.size();
-
-// The grouped slots the controller addresses as one block are adjacent in the registry.
-const _: () = {
-    assert!(at(Slot::Wbar2) == WBAR + Slot::Wbar1.size());
-    assert!(at(Slot::Wbar2Dot) == WBAR_DOT + Slot::Wbar1Dot.size());
-    assert!(WBAR_DOT == WBAR + N_W);
-    assert!(at(Slot::PsR) == REF + 2 && at(Slot::PsRDot) == REF_DOT + 2);
-    assert!(REF_DOT == REF + 3);
-};
 
 /// Names of the controller states, in vector order (from the registry).
 pub fn state_names() -> [&'static str; N_CTRL] {

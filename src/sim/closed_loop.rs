@@ -9,10 +9,11 @@
 use super::open_loop::renormalise_quaternion;
 use super::system::System;
 use crate::control::controller::{Commands, Controller, ControllerSignals, Measurements};
-use crate::control::layout::{N_CTRL, U_C};
+use crate::control::layout::{StateView, StateViewMut, N_CTRL};
 use crate::control::regressors::{Measured, Shared};
 use crate::model::airframe::N_ACT;
 use crate::model::plant::{Plant, PlantEval, PlantInput, PlantState, N_PLANT, STATE_NAMES};
+use crate::registry::Slot;
 use nalgebra::{SVector, Vector3};
 
 /// Length of the closed-loop state vector.
@@ -123,7 +124,7 @@ impl<S: Schedule> ClosedLoop<S> {
         let ps = PlantState::from_slice(&x[..N_PLANT]);
         let sched = self.schedule.at(t);
         let mut u_c = [0.0; N_ACT];
-        u_c.copy_from_slice(&x[N_PLANT + U_C..N_PLANT + U_C + N_ACT]);
+        u_c.copy_from_slice(StateView::new(&x[N_PLANT..]).slot(Slot::Uc));
         let input = PlantInput {
             u_c,
             thrust_n: sched.thrust_n,
@@ -158,7 +159,7 @@ impl<S: Schedule> ClosedLoop<S> {
         let mut x = [0.0; N_CLOSED];
         plant0.write_to(&mut x);
         // u_c(0) = delta(0), so the plant sees its trim commands while measuring.
-        x[N_PLANT + U_C..N_PLANT + U_C + N_ACT].copy_from_slice(&plant0.delta);
+        StateViewMut::new(&mut x[N_PLANT..]).set(Slot::Uc, &plant0.delta);
         let (_, _, sched, meas) = self.plant_part(0.0, &x, false);
         let xc = self.controller.initial_state(&meas, &sched.commands);
         x[N_PLANT..].copy_from_slice(&xc);

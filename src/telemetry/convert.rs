@@ -5,13 +5,14 @@
 //! capacity), so logging a step allocates nothing once the first step is written.
 
 use super::proto;
-use crate::control::layout::{OMEGA_HAT, PHI0, PHI1, PHI2, SIGMA_HAT, WBAR};
+use crate::control::layout::StateView;
 use crate::metrics::{
     MetricReport, MomentEffectiveness, RATE_RESIDUAL_THRESHOLD_RAD_S2, SATURATION_FRACTION,
     SIGMA_RESIDUAL_THRESHOLD_RAD_S,
 };
 use crate::model::airframe::{Airframe, N_ACT};
 use crate::model::plant::{Uncertainty, N_PLANT};
+use crate::registry::Slot;
 use crate::sim::closed_loop::Frame;
 use foxglove::messages as fg;
 
@@ -261,12 +262,13 @@ impl StepMessages {
         r.beta_ref_deg = deg(c.sigma_r[1]);
         r.ps_ref_deg_s = deg(c.ps_r);
 
+        let xv = StateView::new(xc);
         let o = &mut self.observer;
-        set(&mut o.sigma_hat_rad, &xc[SIGMA_HAT..SIGMA_HAT + 2]);
-        set(&mut o.omega_hat_rad_s, &xc[OMEGA_HAT..OMEGA_HAT + 3]);
-        set(&mut o.phi0, &xc[PHI0..PHI0 + 5]);
-        set(&mut o.wbar1, &xc[WBAR..WBAR + 10]);
-        set(&mut o.wbar2, &xc[WBAR + 10..WBAR + 25]);
+        set(&mut o.sigma_hat_rad, xv.slot(Slot::SigmaHat));
+        set(&mut o.omega_hat_rad_s, xv.slot(Slot::OmegaHat));
+        set(&mut o.phi0, xv.slot(Slot::Phi0));
+        set(&mut o.wbar1, xv.slot(Slot::Wbar1));
+        set(&mut o.wbar2, xv.slot(Slot::Wbar2));
         set(&mut o.wbar1_dot, c.wbar1_dot.as_slice());
         set(&mut o.wbar2_dot, c.wbar2_dot.as_slice());
         set_f32(&mut o.z1_rad, c.z1.as_slice());
@@ -275,8 +277,8 @@ impl StepMessages {
         set_f32(&mut o.eta_hat_used, c.eta_hat_used.as_slice());
 
         let est = &mut self.estimator;
-        set(&mut est.phi1, &xc[PHI1..PHI1 + 3]);
-        set(&mut est.phi2, &xc[PHI2..PHI2 + 3]);
+        set(&mut est.phi1, xv.slot(Slot::Phi1));
+        set(&mut est.phi2, xv.slot(Slot::Phi2));
         set_f32(&mut est.theta1_hat, c.theta1_hat.as_slice());
         set_f32(&mut est.theta2_hat, c.theta2_hat.as_slice());
 
