@@ -61,6 +61,37 @@ impl<T> PerActuator<T> {
         std::array::from_fn(|i| (ACTUATORS[i], v[i]))
     }
 
+    /// The values in state order.
+    pub fn to_array(&self) -> [T; 7]
+    where
+        T: Copy,
+    {
+        self.entries().map(|(_, v)| *v)
+    }
+
+    /// The value of actuator `i` (state order), if `i < 7`.
+    pub fn get_mut(&mut self, i: usize) -> Option<&mut T> {
+        [
+            &mut self.da,
+            &mut self.de,
+            &mut self.dr,
+            &mut self.dyl,
+            &mut self.dyr,
+            &mut self.dzl,
+            &mut self.dzr,
+        ]
+        .into_iter()
+        .nth(i)
+    }
+
+    /// `f` applied to every value.
+    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> PerActuator<U> {
+        let [da, de, dr, dyl, dyr, dzl, dzr] = [
+            self.da, self.de, self.dr, self.dyl, self.dyr, self.dzl, self.dzr,
+        ];
+        PerActuator::from_array([f(da), f(de), f(dr), f(dyl), f(dyr), f(dzl), f(dzr)])
+    }
+
     /// The value of the actuator called `name`, if there is one.
     pub fn get(&self, name: &str) -> Option<&T> {
         self.entries()

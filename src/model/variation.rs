@@ -26,61 +26,43 @@
 use super::aerodynamics::AeroModel;
 use super::airframe::{Airframe, N_ACT};
 use crate::config::{ConfigError, Validator};
+use crate::registry::PerActuator;
 use serde::{Deserialize, Serialize};
 
-/// One factor per actuator, by name (default 1).
+/// One factor per actuator: the registry's [`PerActuator`], 1 for every actuator a TOML table
+/// does not name (an unknown name is refused, naming it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ActuatorScales {
-    pub da: f64,
-    pub de: f64,
-    pub dr: f64,
-    pub dyl: f64,
-    pub dyr: f64,
-    pub dzl: f64,
-    pub dzr: f64,
-}
+#[serde(from = "PerActuator<Option<f64>>", into = "PerActuator<f64>")]
+pub struct ActuatorScales(pub PerActuator<f64>);
 
 impl Default for ActuatorScales {
     fn default() -> Self {
-        Self::from_array([1.0; N_ACT])
+        Self(PerActuator::from_array([1.0; N_ACT]))
     }
 }
 
-impl ActuatorScales {
-    /// From factors in state order (da, de, dr, dyl, dyr, dzl, dzr).
-    pub fn from_array(v: [f64; N_ACT]) -> Self {
-        let [da, de, dr, dyl, dyr, dzl, dzr] = v;
-        Self {
-            da,
-            de,
-            dr,
-            dyl,
-            dyr,
-            dzl,
-            dzr,
-        }
+impl From<PerActuator<Option<f64>>> for ActuatorScales {
+    fn from(named: PerActuator<Option<f64>>) -> Self {
+        Self(named.map(|v| v.unwrap_or(1.0)))
     }
+}
 
-    /// The factors in state order.
-    pub fn to_array(&self) -> [f64; N_ACT] {
-        [
-            self.da, self.de, self.dr, self.dyl, self.dyr, self.dzl, self.dzr,
-        ]
+impl From<ActuatorScales> for PerActuator<f64> {
+    fn from(s: ActuatorScales) -> Self {
+        s.0
     }
+}
 
-    /// Mutable access to the factor of actuator `i` (state order; `i < N_ACT`).
-    pub fn get_mut(&mut self, i: usize) -> Option<&mut f64> {
-        match i {
-            0 => Some(&mut self.da),
-            1 => Some(&mut self.de),
-            2 => Some(&mut self.dr),
-            3 => Some(&mut self.dyl),
-            4 => Some(&mut self.dyr),
-            5 => Some(&mut self.dzl),
-            6 => Some(&mut self.dzr),
-            _ => None,
-        }
+impl std::ops::Deref for ActuatorScales {
+    type Target = PerActuator<f64>;
+    fn deref(&self) -> &PerActuator<f64> {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for ActuatorScales {
+    fn deref_mut(&mut self) -> &mut PerActuator<f64> {
+        &mut self.0
     }
 }
 
@@ -180,5 +162,34 @@ impl AirframeVariation {
             t.x_cg_frac -= self.cg_x_offset_m / nominal.cbar;
         }
         Airframe::with_aero(&format!("{file} (plant variation)"), spec, aero)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, Deserialize, Serialize, PartialEq)]
+    struct Wrapper {
+        scales: ActuatorScales,
+    }
+
+    #[test]
+    fn actuator_scales_name_some_actuators_default_the_rest_and_refuse_unknown_names() {
+        let w: Wrapper = toml::from_str("[scales]\nde = 0.5\ndzr = 2.0\n").unwrap();
+        assert_eq!(w.scales.to_array(), [1.0, 0.5, 1.0, 1.0, 1.0, 1.0, 2.0]);
+        // The same shape back: a table of the seven actuators by name, in state order.
+        let text = toml::to_string(&w).unwrap();
+        assert_eq!(
+            text,
+            "[scales]\nda = 1.0\nde = 0.5\ndr = 1.0\ndyl = 1.0\ndyr = 1.0\ndzl = 1.0\ndzr = 2.0\n"
+        );
+        assert_eq!(toml::from_str::<Wrapper>(&text).unwrap(), w);
+        let e = toml::from_str::<Wrapper>("[scales]\ndx = 0.5\n").unwrap_err();
+        assert!(e.to_string().contains("unknown field `dx`"), "{e}");
+        let mut s = ActuatorScales::default();
+        *s.get_mut(3).unwrap() = 0.7;
+        assert_eq!(s.dyl, 0.7);
+        assert!(s.get_mut(7).is_none());
     }
 }
