@@ -372,7 +372,6 @@ registry! {
         PlantAero."unsteady_a_per_rad" * 5 "1/rad" Float;
         PlantAero."unsteady_b_per_s" "1/s" Float;
         PlantAero."true_eta_dot_per_s" * 5 "1/s" Float;
-        PlantAero."gravity_force_n" * 3 "N" Float;
         PlantAero."outside_tables_flags" "bits" U32;
         PlantActuators."{a}.position_deg" "deg" Float;
         PlantActuators."{a}.u_d_rad" "rad" Float;
@@ -414,13 +413,6 @@ registry! {
         ControlManifold."r_d1_deg_s" "deg/s" Float;
         ControlManifold."r_d2_deg_s2" "deg/s^2" Float;
         ControlManifold."on_manifold" "flag" Bool;
-        ControlManifold."w1_eta_tilde_rad_s" * 2 "rad/s" Float;
-        ControlManifold."w2_eta_tilde_rad_s2" * 3 "rad/s^2" Float;
-        ControlManifold."d1_theta1_tilde_rad_s" * 2 "rad/s" Float;
-        ControlManifold."d2_theta2_tilde_rad_s2" * 3 "rad/s^2" Float;
-        ControlManifold."eta_tilde" * 5 "1" Float;
-        ControlManifold."theta1_tilde" * 3 "1" Float;
-        ControlManifold."theta2_tilde" * 3 "1" Float;
         Metrics."samples" "count" U64;
         Metrics."rmse_deg" "deg" Float;
         Metrics."rmse_alpha_deg" "deg" Float;

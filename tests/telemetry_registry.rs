@@ -46,6 +46,45 @@ fn the_schemas_hold_every_registry_signal_once_with_its_type_and_nothing_else() 
     }
 }
 
+/// Fields removed from the schemas because they were another form of logged signals, with
+/// their old numbers: both stay reserved, so neither can come back with another meaning.
+const REMOVED: [(&str, &str, i32); 8] = [
+    ("flightbench.v1.PlantAero", "gravity_force_n", 40),
+    ("flightbench.v1.Manifold", "w1_eta_tilde_rad_s", 7),
+    ("flightbench.v1.Manifold", "w2_eta_tilde_rad_s2", 8),
+    ("flightbench.v1.Manifold", "d1_theta1_tilde_rad_s", 9),
+    ("flightbench.v1.Manifold", "d2_theta2_tilde_rad_s2", 10),
+    ("flightbench.v1.Manifold", "eta_tilde", 11),
+    ("flightbench.v1.Manifold", "theta1_tilde", 12),
+    ("flightbench.v1.Manifold", "theta2_tilde", 13),
+];
+
+#[test]
+fn removed_fields_keep_their_names_and_numbers_reserved() {
+    let pool = compile(&schemas_dir());
+    for (message, name, number) in REMOVED {
+        let msg = pool.get_message_by_name(message).unwrap();
+        let proto = msg.descriptor_proto();
+        assert!(
+            proto.reserved_name.iter().any(|n| n == name),
+            "{message}: `{name}` is not reserved"
+        );
+        // Reserved ranges are [start, end).
+        assert!(
+            proto
+                .reserved_range
+                .iter()
+                .any(|r| r.start() <= number && number < r.end()),
+            "{message}: number {number} of `{name}` is not reserved"
+        );
+        assert!(msg.get_field_by_name(name).is_none(), "{message}.{name}");
+        assert!(
+            msg.get_field(number as u32).is_none(),
+            "{message} = {number}"
+        );
+    }
+}
+
 #[test]
 fn a_renamed_and_a_retyped_field_are_caught() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("registry_mismatch");

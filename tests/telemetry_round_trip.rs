@@ -2,10 +2,12 @@
 //! the `mcap` crate (CRC-validated) and decoded with the schemas embedded in the file; every
 //! state of the closed-loop vector and a broad set of algebraic signals equal the in-memory
 //! values bit for bit (the derived signals the schemas store as `float` equal the in-memory
-//! value rounded to single precision, bit for bit), and the file is complete also when the run
+//! value rounded to single precision, bit for bit), the signals the schemas do not repeat come
+//! back from the logged ones as the schemas say, and the file is complete also when the run
 //! diverges or is interrupted.
 
 use flightbench::metrics::MomentEffectiveness;
+use flightbench::model::atmosphere::G0;
 use flightbench::sim::closed_loop::{Frame, N_CLOSED};
 use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
 use flightbench::sim::scenario::Scenario;
@@ -106,6 +108,12 @@ fn single(x: f64) -> f64 {
     f64::from(x as f32)
 }
 
+/// The distance between the `f32` nearest `x` and the next one away from zero.
+fn f32_spacing(x: f64) -> f64 {
+    let f = (x as f32).abs();
+    f64::from(f32::from_bits(f.to_bits() + 1)) - f64::from(f)
+}
+
 /// The last `/log` message's text and level.
 fn last_log(file: &McapFile) -> (String, i32) {
     let last = file.messages.last().expect("messages");
@@ -175,9 +183,9 @@ fn herbst_run_round_trips_bit_for_bit() {
     assert!(file.chunk_indexes.iter().all(|c| c.compression == "zstd"));
     assert!(file.message_index_count > 0);
     // Regression guard on the size of the lean record (every channel, every step, states in
-    // double, derived signals in float: 9.99 MB at zstd level 1; README, Telemetry).
+    // double, derived signals in float: 9.31 MB at zstd level 1; README, Telemetry).
     assert!(
-        file.file_size <= 10_100_000,
+        file.file_size <= 9_400_000,
         "file of the 30 s Herbst run: {} bytes",
         file.file_size
     );
@@ -331,16 +339,8 @@ fn herbst_run_round_trips_bit_for_bit() {
             Box::new(|f| f.manifold.r_d2.to_degrees()),
         ),
         (
-            "/control/manifold.w2_eta_tilde_rad_s2[1]",
-            Box::new(|f| f.manifold.w2_eta_tilde[1]),
-        ),
-        (
-            "/control/manifold.d1_theta1_tilde_rad_s[0]",
-            Box::new(|f| f.manifold.d1_theta1_tilde[0]),
-        ),
-        (
-            "/control/manifold.theta2_tilde[1]",
-            Box::new(|f| f.manifold.theta2_tilde[1]),
+            "/control/manifold.r_w1_deg_s",
+            Box::new(|f| f.manifold.r_w1.to_degrees()),
         ),
         ("/tf.translation.x", Box::new(|f| f.plant_state.east)),
         ("/tf.translation.z", Box::new(|f| f.plant_state.h)),
@@ -358,6 +358,78 @@ fn herbst_run_round_trips_bit_for_bit() {
             assert_series_bit_exact(p, sr, frames, get);
         } else {
             assert_series_bit_exact(p, sr, frames, |f| single(get(f)));
+        }
+    }
+
+    // Signals that are other forms of logged ones are not logged (control.proto, `Manifold`;
+    // plant.proto, `PlantAero`) and come back from the file as the schemas say.
+    // The estimation errors: the logged estimate minus the logged truth, exact up to the
+    // estimate's storage as `float`.
+    let pairs = [
+        (
+            "/control/observer.eta_hat_used[3]",
+            "/plant/aero.true_eta[3]",
+        ),
+        (
+            "/control/estimator.theta1_hat[0]",
+            "/plant/aero.true_theta1[0]",
+        ),
+        (
+            "/control/estimator.theta2_hat[1]",
+            "/plant/aero.true_theta2[1]",
+        ),
+    ];
+    let tilde: [fn(&Frame) -> f64; 3] = [
+        |f| f.manifold.eta_tilde[3],
+        |f| f.manifold.theta1_tilde[0],
+        |f| f.manifold.theta2_tilde[1],
+    ];
+    for ((hat_path, truth_path), tilde) in pairs.into_iter().zip(tilde) {
+        let s = read_paths(file, &paths(&[hat_path.into(), truth_path.into()])).unwrap();
+        assert_eq!(s[0].len(), frames.len());
+        assert_eq!(s[1].len(), frames.len());
+        for (k, f) in frames.iter().enumerate() {
+            let (hat, truth) = (s[0][k].1.unwrap(), s[1][k].1.unwrap());
+            let (from_file, memory) = (hat - truth, tilde(f));
+            // One f32 spacing of the estimate covers its rounding on storage, the f64 terms
+            // the rounding of both subtractions.
+            let allowed = (f32_spacing(hat) + 4.0 * f64::EPSILON * (hat.abs() + truth.abs()))
+                .max(f64::MIN_POSITIVE);
+            assert!(
+                (from_file - memory).abs() <= allowed,
+                "{hat_path} - {truth_path} at sample {k}: {from_file:e}, memory {memory:e}"
+            );
+        }
+    }
+    // The gravity force: m g0 times the direction cosines of the logged quaternion, m from the
+    // airframe attachment; bit for bit (the same expression on the same doubles).
+    let airframe_toml = file
+        .attachments
+        .iter()
+        .find(|a| a.name == "airframe.toml")
+        .unwrap();
+    let airframe: toml::Table =
+        toml::from_str(std::str::from_utf8(&airframe_toml.data).unwrap()).unwrap();
+    let mass = airframe["mass"]["mass_kg"].as_float().unwrap() * sc.spec.plant.mass_scale;
+    let quat = read_paths(
+        file,
+        &paths(&["q0", "q1", "q2", "q3"].map(|q| format!("/plant/state.{q}"))),
+    )
+    .unwrap();
+    for (k, f) in frames.iter().enumerate() {
+        let [q0, q1, q2, q3] = std::array::from_fn(|i| quat[i][k].1.unwrap());
+        let from_file = [
+            mass * G0 * (2.0 * (q1 * q3 - q0 * q2)),
+            mass * G0 * (2.0 * (q2 * q3 + q0 * q1)),
+            mass * G0 * (q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3),
+        ];
+        for (i, v) in from_file.into_iter().enumerate() {
+            let memory = f.plant.gravity_force[i];
+            assert_eq!(
+                v.to_bits(),
+                memory.to_bits(),
+                "gravity force [{i}] at sample {k}: {v:e}, memory {memory:e}"
+            );
         }
     }
 

@@ -217,7 +217,6 @@ impl StepMessages {
         set_f32(&mut a.unsteady_a_per_rad, &e.unsteady.a);
         a.unsteady_b_per_s = f(e.unsteady.b);
         set_f32(&mut a.true_eta_dot_per_s, &e.dx.eta);
-        set_f32(&mut a.gravity_force_n, e.gravity_force.as_slice());
 
         let c = &frame.control;
         for (i, slot) in actuator_slots(&mut self.plant_actuators)
@@ -307,13 +306,6 @@ impl StepMessages {
         mm.r_d1_deg_s = deg(m.r_d1);
         mm.r_d2_deg_s2 = deg(m.r_d2);
         mm.on_manifold = on_manifold(frame);
-        set_f32(&mut mm.w1_eta_tilde_rad_s, m.w1_eta_tilde.as_slice());
-        set_f32(&mut mm.w2_eta_tilde_rad_s2, m.w2_eta_tilde.as_slice());
-        set_f32(&mut mm.d1_theta1_tilde_rad_s, m.d1_theta1_tilde.as_slice());
-        set_f32(&mut mm.d2_theta2_tilde_rad_s2, m.d2_theta2_tilde.as_slice());
-        set_f32(&mut mm.eta_tilde, m.eta_tilde.as_slice());
-        set_f32(&mut mm.theta1_tilde, m.theta1_tilde.as_slice());
-        set_f32(&mut mm.theta2_tilde, m.theta2_tilde.as_slice());
     }
 
     fn fill_metrics(&mut self, r: &MetricReport, flags: &[(bool, bool); N_ACT]) {
