@@ -137,8 +137,6 @@ pub fn default_path_rules() -> Vec<PathRule> {
         rule("/*", 1e-6),
         // Forces and moments in N and N·m (magnitudes of 1e3…1e5).
         rule("/plant/propulsion.*", 1e-4),
-        rule("/plant/aero.*_n", 1e-4),
-        rule("/plant/aero.*_nm", 1e-4),
         rule("/control/backstepping.*_nm", 1e-4),
         rule("/control/backstepping.moment_ud_nm*", 1e-4),
         // Controller internals in SI (unsteady states, parameter estimates ≈ 1e-3…1e-1).
@@ -372,6 +370,21 @@ mod tests {
         // At 3.2e5 one f32 step is 1/32: the widening is that step, no more.
         assert_eq!(e.band(g) - band0.band(g), 1.0 / 32.0);
         assert_eq!(a.band(1.0), PathTolerance { single: false, ..a }.band(1.0));
+    }
+
+    #[test]
+    fn every_built_in_path_rule_selects_a_logged_signal() {
+        let paths: Vec<String> = crate::registry::SIGNALS
+            .iter()
+            .flat_map(|s| s.paths())
+            .collect();
+        for r in default_path_rules() {
+            assert!(
+                paths.iter().any(|p| matches(&r.path, p)),
+                "built-in rule `{}` selects no signal of the registry",
+                r.path
+            );
+        }
     }
 
     #[test]
