@@ -248,15 +248,21 @@ macro_rules! registry {
                 Self::LENS[self as usize]
             }
 
-            /// Offset of the slot's first state in the closed-loop vector.
-            pub const fn offset(self) -> usize {
-                let mut o = 0;
-                let mut k = 0;
-                while k < self as usize {
-                    o += Self::LENS[k];
+            /// Offsets of the slots' first states, computed once at compile time (a lookup,
+            /// not a sum, when the slot is only known at run time).
+            const OFFSETS: [usize; Slot::ALL.len()] = {
+                let mut o = [0; Slot::ALL.len()];
+                let mut k = 1;
+                while k < o.len() {
+                    o[k] = o[k - 1] + Self::LENS[k - 1];
                     k += 1;
                 }
                 o
+            };
+
+            /// Offset of the slot's first state in the closed-loop vector.
+            pub const fn offset(self) -> usize {
+                Self::OFFSETS[self as usize]
             }
 
             /// Names of the slot's states (one per element).

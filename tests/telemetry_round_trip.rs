@@ -182,10 +182,10 @@ fn herbst_run_round_trips_bit_for_bit() {
     assert!(!file.chunk_indexes.is_empty());
     assert!(file.chunk_indexes.iter().all(|c| c.compression == "zstd"));
     assert!(file.message_index_count > 0);
-    // Regression guard on the size of the lean record (every channel, every step, states in
-    // double, derived signals in float: 9.31 MB at zstd level 1; README, Telemetry).
+    // The size target of the lean record (every channel, every step, states in double, derived
+    // signals in float, zstd level 1 with a 4-byte minimum match: 8.88 MB; README, Telemetry).
     assert!(
-        file.file_size <= 9_400_000,
+        file.file_size <= 9_000_000,
         "file of the 30 s Herbst run: {} bytes",
         file.file_size
     );
