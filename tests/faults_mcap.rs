@@ -81,28 +81,32 @@ fn the_library_sink_campaigns_retain_through_reports_a_full_disk_without_panicki
     let fs = SmallFs::mount("mcap-lib", 1 << 20);
     let sc = Scenario::load("herbst-case1", &[]).unwrap();
     let path = fs.dir.join("run-000001.mcap");
-    let mut sink = McapSink::create(
-        &path,
-        false,
-        &sc,
-        &Provenance::of_scenario(&sc),
+    // Campaigns compress on the simulating thread; `run --mcap` on a second one.
+    for options in [
+        McapOptions::default().single_threaded(),
         McapOptions::default(),
-    )
-    .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
-    assert!(sink.samples() < 6001, "the sink stopped early at the error");
-    println!("sink stopped after {} of 6001 samples", sink.samples());
-    let err = sink
-        .finish_file(&RunEnd::of(&result))
-        .unwrap_err()
-        .to_string();
-    println!("error: {err}");
-    assert!(err.contains(s(&path)), "{err}");
-    assert!(
-        err.contains("No space left on device (os error 28)"),
-        "{err}"
-    );
-    assert!(fs.files(&fs.dir).is_empty(), "{:?}", fs.files(&fs.dir));
+    ] {
+        let mut sink =
+            McapSink::create(&path, false, &sc, &Provenance::of_scenario(&sc), options).unwrap();
+        let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+        assert!(sink.samples() < 6001, "the sink stopped early at the error");
+        println!(
+            "compression thread {}: sink stopped after {} of 6001 samples",
+            options.compression_thread,
+            sink.samples()
+        );
+        let err = sink
+            .finish_file(&RunEnd::of(&result))
+            .unwrap_err()
+            .to_string();
+        println!("error: {err}");
+        assert!(err.contains(s(&path)), "{err}");
+        assert!(
+            err.contains("No space left on device (os error 28)"),
+            "{err}"
+        );
+        assert!(fs.files(&fs.dir).is_empty(), "{:?}", fs.files(&fs.dir));
+    }
 
     // A sink dropped without finishing (a campaign abandoning a run) leaves nothing either.
     let sink = McapSink::create(
@@ -115,6 +119,55 @@ fn the_library_sink_campaigns_retain_through_reports_a_full_disk_without_panicki
     .unwrap();
     drop(sink);
     assert!(fs.files(&fs.dir).is_empty(), "{:?}", fs.files(&fs.dir));
+}
+
+/// A compression thread that dies (here its output panics on the first chunk) is an error
+/// naming the file, never a panic or a hang of the simulating thread; logging stops there.
+#[test]
+fn a_compression_thread_that_dies_is_an_error_naming_the_file() {
+    struct PanicsOnChunk;
+    impl std::io::Write for PanicsOnChunk {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            // 0x06: a Chunk record (the header, schemas, metadata and attachments pass).
+            assert!(
+                buf.first() != Some(&0x06),
+                "the output device failed (deliberately, in a test)"
+            );
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let sc = Scenario::load("herbst-case1", &["duration_s=10".to_string()]).unwrap();
+    let mut sink = McapSink::new(
+        PanicsOnChunk,
+        &sc,
+        &Provenance::of_scenario(&sc),
+        McapOptions::default(),
+    )
+    .unwrap();
+    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    assert_eq!(result.steps, 2000, "the run itself goes on");
+    assert!(
+        sink.samples() < 2001,
+        "logging stopped at the error: {} samples",
+        sink.samples()
+    );
+    let err = sink.finish(&RunEnd::of(&result)).unwrap_err().to_string();
+    println!("error: {err}");
+    assert!(err.contains("<MCAP output>"), "{err}");
+    assert!(err.contains("chunk compression thread stopped"), "{err}");
+
+    // Dropped unfinished, the sink waits for its thread and returns.
+    let sink = McapSink::new(
+        PanicsOnChunk,
+        &sc,
+        &Provenance::of_scenario(&sc),
+        McapOptions::default(),
+    )
+    .unwrap();
+    drop(sink);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -677,9 +677,25 @@ impl<W: Write + Send + 'static> Container<W> {
             Finished {
                 message_count: self.message_count,
                 chunk_count: out.chunks,
-                channel_message_counts: self.counts,
+                channel_message_counts: std::mem::take(&mut self.counts),
             },
             out.out,
         ))
+    }
+}
+
+impl<W: Write + Send + 'static> Drop for Container<W> {
+    /// A container dropped unfinished (an abandoned run) lets its compression thread write what
+    /// it was handed and waits for it, so no thread outlives the file it writes.
+    fn drop(&mut self) {
+        if let Some(Backend::Thread {
+            mut jobs, worker, ..
+        }) = self.backend.take()
+        {
+            drop(jobs.take());
+            if let Some(w) = worker {
+                let _ = w.join();
+            }
+        }
     }
 }

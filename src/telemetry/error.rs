@@ -107,7 +107,7 @@ pub enum TelemetryError {
     Metrics(#[from] crate::metrics::MetricsError),
     #[error("the MCAP writer was already finished")]
     Finished,
-    #[error("{path}: the writer thread stopped: {reason}")]
+    #[error("{path}: the chunk compression thread stopped: {reason}")]
     Worker { path: PathBuf, reason: String },
     #[error("MCAP option `{field}` = {value}: {reason}")]
     Option {

@@ -487,7 +487,7 @@ fn check_every(options: &McapOptions) -> Result<(), TelemetryError> {
 fn stopped(file: &Path) -> impl FnOnce(WorkerStopped) -> TelemetryError + '_ {
     move |WorkerStopped| TelemetryError::Worker {
         path: file.to_path_buf(),
-        reason: String::from("the chunk compression thread stopped"),
+        reason: String::from("it panicked; the chunks after it were not written"),
     }
 }
 
