@@ -121,6 +121,38 @@ fn the_library_sink_campaigns_retain_through_reports_a_full_disk_without_panicki
     assert!(fs.files(&fs.dir).is_empty(), "{:?}", fs.files(&fs.dir));
 }
 
+/// An output that fills up (a fixed-size buffer that accepts no more bytes) is an error, never a
+/// silently truncated file; an absurd chunk size is refused up front, naming the option.
+#[test]
+fn a_full_fixed_size_output_is_an_error_and_an_absurd_chunk_size_is_refused() {
+    let sc = Scenario::load("herbst-case1", &["duration_s=2".to_string()]).unwrap();
+    let prov = Provenance::of_scenario(&sc);
+    for options in [
+        McapOptions::default(),
+        McapOptions::default().single_threaded(),
+    ] {
+        let out = std::io::Cursor::new(vec![0u8; 200_000].into_boxed_slice());
+        let mut sink = McapSink::new(out, &sc, &prov, options).unwrap();
+        let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+        let err = sink
+            .finish_into_inner(&RunEnd::of(&result))
+            .expect_err("a truncated file must not be reported as written")
+            .to_string();
+        println!("error: {err}");
+        assert!(err.contains("<MCAP output>"), "{err}");
+        assert!(err.contains("accepts no more bytes"), "{err}");
+    }
+    let options = McapOptions {
+        chunk_size: u64::MAX,
+        ..McapOptions::default()
+    };
+    let err = McapSink::new(std::io::Cursor::new(Vec::new()), &sc, &prov, options)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("`chunk_size` = 18446744073709551615"), "{err}");
+}
+
 /// A compression thread that dies (here its output panics on the first chunk) is an error
 /// naming the file, never a panic or a hang of the simulating thread; logging stops there.
 #[test]

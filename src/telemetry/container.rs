@@ -9,8 +9,12 @@
 //! by copying them, to the [`Output`] that compresses it, computes its CRC-32 and writes it
 //! with its message indexes: inline on the same thread, or on a thread of its own
 //! (`compression_thread`), which then overlaps the compression with the simulation. The buffers
-//! come back for reuse, so once two chunks have gone round nothing is allocated per chunk. Both
-//! ways write the same bytes (`tests/telemetry_round_trip.rs`).
+//! come back for reuse, so once two chunks have gone round no chunk-sized buffer is allocated
+//! (only the few bytes of each chunk's index record). Both ways write the same bytes
+//! (`tests/telemetry_round_trip.rs`).
+//!
+//! Channel ids are those [`Container::add_channel`] returned (the module is the sink's own;
+//! [`Container::message`] indexes by them).
 //!
 //! Errors: the output is a [`Guarded`] writer that never fails (the first I/O error is kept in
 //! its `IoFault`, which the caller polls), a compression failure is recorded there too, and a
@@ -411,7 +415,7 @@ impl<W: Write + Send + 'static> Container<W> {
             Backend::Inline(Box::new(output))
         };
         Ok(Self {
-            chunk: Chunk::new(channels, options.chunk_size + (64 << 10)),
+            chunk: Chunk::new(channels, options.chunk_size.saturating_add(64 << 10)),
             chunk_size: options.chunk_size,
             backend: Some(backend),
             schemas: Vec::new(),

@@ -104,6 +104,15 @@ impl<W: Write> Write for Guarded<W> {
         if !self.fault.failed() {
             loop {
                 match self.inner.write(buf) {
+                    // An output that takes nothing more (a full fixed-size buffer) is an
+                    // error, not a silently truncated file.
+                    Ok(0) if !buf.is_empty() => {
+                        self.fault.record(&std::io::Error::new(
+                            std::io::ErrorKind::WriteZero,
+                            "the output accepts no more bytes",
+                        ));
+                        break;
+                    }
                     Ok(n) => {
                         self.advance(n);
                         return Ok(n);
@@ -472,12 +481,23 @@ impl WithoutFile {
     }
 }
 
+/// Largest chunk the writer accepts (a chunk is held uncompressed in memory, up to four at once
+/// with the compression thread).
+const MAX_CHUNK_SIZE: u64 = 1 << 30;
+
 fn check_every(options: &McapOptions) -> Result<(), TelemetryError> {
     if options.log_every_steps == 0 {
         return Err(TelemetryError::Option {
             field: "log_every_steps",
             value: options.log_every_steps.to_string(),
             reason: "must be >= 1 (1 logs every step)",
+        });
+    }
+    if options.chunk_size > MAX_CHUNK_SIZE {
+        return Err(TelemetryError::Option {
+            field: "chunk_size",
+            value: options.chunk_size.to_string(),
+            reason: "must be at most 1 GiB (1073741824 bytes)",
         });
     }
     Ok(())
