@@ -278,8 +278,8 @@ impl Drop for PartialFile {
 ///
 /// * zstd level 1 with a minimum match of 4 bytes and a 2^14-entry hash table: the doubles and
 ///   floats of a run repeat in short byte runs (exponents, high mantissa bytes, protobuf tags)
-///   that level 1's 6-byte minimum misses — 6 % smaller chunks for 7 % more compression time;
-///   level 3 would save 5 % more for 1.6× the time;
+///   that level 1's 6-byte minimum misses — the 30 s Herbst file 8.88 against 9.34 MB for
+///   38.1 against 35.2 ms logged; level 3 gives 8.97 MB in 51.1 ms;
 /// * chunks of 512 KiB (zstd's level-1 window: a chunk is compressed without the window
 ///   wrapping);
 /// * compression on a second thread (`compression_thread`): the simulating thread only encodes
