@@ -7,8 +7,10 @@
 FROM rust:1-bookworm AS build
 ARG REVISION=unknown
 WORKDIR /src
-# Only what the release binary is built from (Cargo.toml declares the benches, so they come too).
-COPY Cargo.toml Cargo.lock build.rs ./
+# Only what the release binary is built from: the workspace (Cargo.toml declares the benches,
+# so they come too).
+COPY Cargo.toml Cargo.lock ./
+COPY crates crates
 COPY src src
 COPY schemas schemas
 COPY benches benches

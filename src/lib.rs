@@ -2,9 +2,13 @@
 //! control of a thrust-vectoring fighter with unsteady aerodynamics and actuator limits
 //! (Zhou et al., 2021).
 //!
-//! The mathematical specification is `MODEL.md` (cited by section and equation number in every
-//! doc comment). The aircraft is a documented **surrogate**: the paper's wind-tunnel tables are
-//! not public, so the aerodynamic model is the analytic one of MODEL.md §4.
+//! This crate is the umbrella over the workspace and holds what only the binary needs beside
+//! it (the paper's conclusions, [`paper`]). The layers, each its own crate:
+//!
+//! * [`flightbench_core`] — physics, control, simulation, metrics, configuration (no I/O);
+//! * [`flightbench_io`] — the output rule, protected files, stop signals;
+//! * [`flightbench_telemetry`] — MCAP telemetry, golden traces, the live view;
+//! * [`flightbench_campaign`] — Monte Carlo campaigns, the worst-case search, the report.
 //!
 //! ```
 //! use flightbench::model::{trim, Airframe, Plant, TrimRequest};
@@ -13,16 +17,11 @@
 //! assert!((t.vt_m_s - 139.2398).abs() < 1e-3); // MODEL.md §6 check value
 //! ```
 
-pub mod campaign;
-pub mod clobber;
-pub mod config;
-pub mod control;
-pub mod golden;
-pub mod metrics;
-pub mod model;
+pub use flightbench_campaign as campaign;
+pub use flightbench_campaign::plot;
+pub use flightbench_core::{config, control, metrics, model, registry, sim};
+pub use flightbench_io::{clobber, signals};
+pub use flightbench_telemetry as telemetry;
+pub use flightbench_telemetry::golden;
+
 pub mod paper;
-pub mod plot;
-pub mod registry;
-pub mod signals;
-pub mod sim;
-pub mod telemetry;

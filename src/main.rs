@@ -2,14 +2,14 @@
 //! outcomes to exit codes: 0 ok, 1 failure (or a campaign or golden regression, or a failed
 //! write such as a full disk), 2 usage or bad input to a campaign (spec, arguments, mismatched
 //! directories) or a golden file that is missing, malformed or inconsistent
-//! ([`flightbench::golden::GoldenError::is_bad_input`]).
+//! ([`flightbench_telemetry::golden::GoldenError::is_bad_input`]).
 
 mod cli;
 
 use clap::Parser;
 
 fn main() {
-    flightbench::signals::quiet_broken_pipe();
+    flightbench_io::signals::quiet_broken_pipe();
     let parsed = match cli::Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -24,9 +24,9 @@ fn main() {
         Err(e) => {
             eprintln!("error: {e:#}");
             let golden_input = e
-                .downcast_ref::<flightbench::golden::GoldenError>()
+                .downcast_ref::<flightbench_telemetry::golden::GoldenError>()
                 .is_some_and(|g| g.is_bad_input());
-            match e.downcast_ref::<flightbench::campaign::CampaignError>() {
+            match e.downcast_ref::<flightbench_campaign::CampaignError>() {
                 Some(c) if c.is_usage() => 2,
                 _ if golden_input => 2,
                 _ => 1,

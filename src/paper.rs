@@ -9,10 +9,10 @@
 //! airframe is not expected to reproduce (MODEL.md V10) are marked as such instead of being
 //! silently dropped.
 
-use crate::metrics::MetricReport;
-use crate::sim::closed_loop::Frame;
-use crate::sim::runner::{run_scenario, RunResult};
-use crate::sim::scenario::{Scenario, ScenarioError};
+use flightbench_core::metrics::MetricReport;
+use flightbench_core::sim::closed_loop::Frame;
+use flightbench_core::sim::runner::{run_scenario, RunResult};
+use flightbench_core::sim::scenario::{Scenario, ScenarioError};
 use nalgebra::Vector3;
 use serde::Serialize;
 

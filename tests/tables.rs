@@ -69,7 +69,10 @@ fn allocations_in<R>(f: impl FnOnce() -> R) -> (usize, R) {
 // ---------------------------------------------------------------------------------------------
 // The CSV files, read and split by hand.
 
-const DATA_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src/model/data/f16-tp1538");
+const DATA_DIR: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/crates/flightbench-core/src/model/data/f16-tp1538"
+);
 
 fn csv_text(name: &str) -> String {
     let p = Path::new(DATA_DIR).join(format!("{name}.csv"));

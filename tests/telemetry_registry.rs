@@ -5,8 +5,9 @@
 
 use flightbench::control::layout;
 use flightbench::model::plant::{idx, N_PLANT, STATE_NAMES};
-use flightbench::registry::{self, check_schemas, Slot, Topic, N_STATES};
+use flightbench::registry::{self, Slot, Topic, N_STATES};
 use flightbench::sim::closed_loop::N_CLOSED;
+use flightbench::telemetry::schema_check::check_schemas;
 use flightbench::telemetry::topics;
 use prost_reflect::DescriptorPool;
 use std::path::{Path, PathBuf};

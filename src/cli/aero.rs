@@ -1,8 +1,8 @@
 //! `flightbench aero`: the aerodynamic build-up at one point (MODEL.md §4, §4.6), for people and
 //! for checks — static + damping coefficients, no unsteady states, no uncertainty, no thrust.
 
-use flightbench::model::aero::Trig;
-use flightbench::model::aerodynamics::AeroModel;
+use flightbench_core::model::aero::Trig;
+use flightbench_core::model::aerodynamics::AeroModel;
 use serde::Serialize;
 
 #[derive(Debug, clap::Args)]

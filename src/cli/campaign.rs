@@ -1,16 +1,16 @@
 //! `flightbench campaign …`: run, show-default, rerun, merge, compare, report, history.
-//! Parsing and printing only; every step is a call into [`flightbench::campaign`].
+//! Parsing and printing only; every step is a call into [`flightbench_campaign`].
 
-use flightbench::campaign::directory::CampaignDir;
-use flightbench::campaign::output::{write_atomic, Manifest, Shard};
-use flightbench::campaign::record::run_one;
-use flightbench::campaign::retain::{rerun_to_mcap, Retainer};
-use flightbench::campaign::runner::{run_campaign, Progress, RunOptions, Tally};
-use flightbench::campaign::{
+use flightbench_campaign::directory::CampaignDir;
+use flightbench_campaign::output::{write_atomic, Manifest, Shard};
+use flightbench_campaign::record::run_one;
+use flightbench_campaign::retain::{rerun_to_mcap, Retainer};
+use flightbench_campaign::runner::{run_campaign, Progress, RunOptions, Tally};
+use flightbench_campaign::{
     compare, history, merge, report, Campaign, CampaignError, McapRetainer,
 };
-use flightbench::clobber;
-use flightbench::signals::Interrupt;
+use flightbench_io::clobber;
+use flightbench_io::signals::Interrupt;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -169,7 +169,7 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
     match cmd {
         CampaignCommand::Run(a) => run_cmd(&a),
         CampaignCommand::ShowDefault { name } => {
-            match flightbench::campaign::BUILTIN_SPECS
+            match flightbench_campaign::BUILTIN_SPECS
                 .iter()
                 .find(|(n, _)| *n == name)
             {
@@ -178,7 +178,7 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
                     Ok(0)
                 }
                 None => {
-                    let known: Vec<&str> = flightbench::campaign::BUILTIN_SPECS
+                    let known: Vec<&str> = flightbench_campaign::BUILTIN_SPECS
                         .iter()
                         .map(|(n, _)| *n)
                         .collect();
@@ -381,7 +381,7 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         }
         .into());
     }
-    let (threads, warning) = flightbench::campaign::runner::cap_threads(a.threads);
+    let (threads, warning) = flightbench_campaign::runner::cap_threads(a.threads);
     if let Some(w) = warning {
         eprintln!("warning: {w}");
     }
@@ -395,7 +395,7 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         skip_traces: false,
     };
     let mut progress: Box<dyn Progress> = if a.quiet {
-        Box::new(flightbench::campaign::runner::NoProgress)
+        Box::new(flightbench_campaign::runner::NoProgress)
     } else if std::io::stderr().is_terminal() {
         Box::new(Bar::default())
     } else {

@@ -1,8 +1,8 @@
 //! `flightbench demo`: trim and an open-loop response (the bench's main job until the closed
 //! loop lands).
 
-use flightbench::model::{trim, Plant, PlantState, TrimRequest};
-use flightbench::sim::{simulate, steps_for, Envelope, OpenLoop, DEFAULT_STEP_S};
+use flightbench_core::model::{trim, Plant, PlantState, TrimRequest};
+use flightbench_core::sim::{simulate, steps_for, Envelope, OpenLoop, DEFAULT_STEP_S};
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]

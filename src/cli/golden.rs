@@ -4,12 +4,12 @@
 //! configuration changed (re-bless), or a run or a write failed (a full disk); 2 bad input — an
 //! unknown scenario, a golden directory that cannot be read or holds files of no built-in
 //! scenario, a golden file that is missing, malformed or inconsistent (see
-//! `flightbench::golden::file`), a report directory aimed at the goldens, blessing under `CI`.
+//! `flightbench_telemetry::golden::file`), a report directory aimed at the goldens, blessing under `CI`.
 //! `check` checks every scenario it can and reports every problem before it exits; bad input
 //! outranks a failure.
 
-use flightbench::golden::{self, report, CheckOptions};
-use flightbench::sim::scenario::Scenario;
+use flightbench_core::sim::scenario::Scenario;
+use flightbench_telemetry::golden::{self, report, CheckOptions};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Subcommand)]

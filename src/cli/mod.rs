@@ -90,7 +90,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Show {
             what: ShowWhat::Airframe { name },
         } => {
-            use flightbench::model::airframe::{builtin_airframe_names, BUILTIN_AIRFRAMES};
+            use flightbench_core::model::airframe::{builtin_airframe_names, BUILTIN_AIRFRAMES};
             match BUILTIN_AIRFRAMES.iter().find(|(n, _)| *n == name) {
                 Some((_, text)) => {
                     print!("{text}");
@@ -111,7 +111,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Show {
             what: ShowWhat::States,
         } => {
-            for p in flightbench::telemetry::topics::state_vector_paths() {
+            for p in flightbench_telemetry::topics::state_vector_paths() {
                 println!("{p}");
             }
             Ok(0)
@@ -132,9 +132,9 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
 /// directory of tables), or the built-in surrogate.
 pub fn load_airframe(
     name: Option<&str>,
-) -> Result<flightbench::model::Airframe, flightbench::config::ConfigError> {
+) -> Result<flightbench_core::model::Airframe, flightbench_core::config::ConfigError> {
     match name {
-        Some(n) => flightbench::model::Airframe::load(n, None),
-        None => Ok(flightbench::model::Airframe::builtin()),
+        Some(n) => flightbench_core::model::Airframe::load(n, None),
+        None => Ok(flightbench_core::model::Airframe::builtin()),
     }
 }

@@ -1,12 +1,12 @@
 //! `flightbench run` and `flightbench list`.
 
-use flightbench::metrics::MetricReport;
-use flightbench::signals::Interrupt;
-use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult, Sink};
-use flightbench::sim::scenario::{Scenario, ScenarioError};
-use flightbench::telemetry::live::{self, LiveServer, LiveSink};
-use flightbench::telemetry::writer::WithoutFile;
-use flightbench::telemetry::{
+use flightbench_core::metrics::MetricReport;
+use flightbench_core::sim::runner::{run_scenario, run_scenario_until, RunResult, Sink};
+use flightbench_core::sim::scenario::{Scenario, ScenarioError};
+use flightbench_io::signals::Interrupt;
+use flightbench_telemetry::live::{self, LiveServer, LiveSink};
+use flightbench_telemetry::writer::WithoutFile;
+use flightbench_telemetry::{
     McapOptions, McapSink, Provenance, RunEnd, TelemetryError, WriteSummary,
 };
 use std::fs::File;
@@ -120,7 +120,7 @@ fn mcap_sink(
         .filter(|p| p.is_file())
         .into_iter()
         .collect();
-    flightbench::clobber::check(path, &inputs, force)?;
+    flightbench_io::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
     let options = McapOptions {
         log_every_steps: every,

@@ -1,10 +1,10 @@
 //! `flightbench inspect`, `flightbench export` and `flightbench recover`: reading MCAP files
 //! back. All three stream the file (memory bounded by a chunk, not by the file's length).
 
-use flightbench::telemetry::export::{CsvExport, MessagePath};
-use flightbench::telemetry::read::{scan_file, validate, Contents, DecodeAll, Inspection, Mode};
-use flightbench::telemetry::writer::PartialFile;
-use flightbench::telemetry::TelemetryError;
+use flightbench_telemetry::export::{CsvExport, MessagePath};
+use flightbench_telemetry::read::{scan_file, validate, Contents, DecodeAll, Inspection, Mode};
+use flightbench_telemetry::writer::PartialFile;
+use flightbench_telemetry::TelemetryError;
 use std::io::{BufWriter, Seek, Write};
 use std::path::PathBuf;
 
@@ -170,7 +170,7 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
         export.finish(&c)?;
         return Ok(0);
     }
-    flightbench::clobber::check(&args.csv, &[&args.path], args.force)
+    flightbench_io::clobber::check(&args.csv, &[&args.path], args.force)
         .map_err(TelemetryError::from)?;
     let (partial, file) = PartialFile::create(&args.csv, args.force)?;
     let name = args.csv.clone();
@@ -232,7 +232,7 @@ fn rename_csv_errors(e: TelemetryError, csv: &std::path::Path) -> TelemetryError
 
 /// Write a valid MCAP file from what a truncated or damaged one holds.
 pub fn recover(args: &RecoverArgs) -> anyhow::Result<i32> {
-    let r = flightbench::telemetry::recover::recover(&args.input, &args.output, args.force)?;
+    let r = flightbench_telemetry::recover::recover(&args.input, &args.output, args.force)?;
     write_stdout(r.to_string().as_bytes())?;
     Ok(0)
 }

@@ -1,6 +1,6 @@
 //! `flightbench trim`.
 
-use flightbench::model::{trim, Plant, TrimRequest, Uncertainty, ACTUATOR_NAMES};
+use flightbench_core::model::{trim, Plant, TrimRequest, Uncertainty, ACTUATOR_NAMES};
 use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
@@ -183,7 +183,7 @@ pub fn run(args: &TrimArgs) -> anyhow::Result<i32> {
         alpha_rad: args.alpha_deg.to_radians(),
     };
     let t = trim(&plant, &req)?;
-    let air = flightbench::model::atmosphere::air(t.altitude_m);
+    let air = flightbench_core::model::atmosphere::air(t.altitude_m);
     let r = t.residual;
     let report = TrimReport {
         airframe: plant.airframe.name.clone(),

@@ -1,10 +1,10 @@
 //! `flightbench campaign search`: parsing and printing only; the search is
-//! [`flightbench::campaign::search::search`].
+//! [`flightbench_campaign::search::search`].
 
-use flightbench::campaign::search::space::BoundOverride;
-use flightbench::campaign::search::{search, SearchOptions, WORST_SCENARIO};
-use flightbench::campaign::CampaignError;
-use flightbench::signals::Interrupt;
+use flightbench_campaign::search::space::BoundOverride;
+use flightbench_campaign::search::{search, SearchOptions, WORST_SCENARIO};
+use flightbench_campaign::CampaignError;
+use flightbench_io::signals::Interrupt;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -44,7 +44,7 @@ pub fn run(a: &SearchArgs) -> anyhow::Result<i32> {
         .map(|b| b.parse::<BoundOverride>())
         .collect::<Result<Vec<_>, String>>()
         .map_err(|message| CampaignError::Usage { message })?;
-    let (_, warning) = flightbench::campaign::runner::cap_threads(a.threads);
+    let (_, warning) = flightbench_campaign::runner::cap_threads(a.threads);
     if let Some(w) = warning {
         eprintln!("warning: {w}");
     }
@@ -116,7 +116,7 @@ pub fn run(a: &SearchArgs) -> anyhow::Result<i32> {
             1
         )
     );
-    let page = out.join(flightbench::campaign::search::PAGE);
+    let page = out.join(flightbench_campaign::search::PAGE);
     println!(
         "report: {}",
         std::path::absolute(&page).unwrap_or(page).display()

@@ -1,0 +1,127 @@
+//! The one error type of the telemetry module: every variant names the file, topic, field or
+//! value it is about.
+
+use std::path::PathBuf;
+
+/// A telemetry problem (writing, reading, inspecting or exporting an MCAP file).
+#[derive(Debug, thiserror::Error)]
+pub enum TelemetryError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: file exists (pass --force to overwrite)")]
+    Exists { path: PathBuf },
+    #[error("{path}: not a readable MCAP file: {source}")]
+    Mcap {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error("{path}: file is empty")]
+    Empty { path: PathBuf },
+    #[error("{path}: not an MCAP file (no MCAP magic at the start)")]
+    NotMcap { path: PathBuf },
+    #[error("{path}: incomplete MCAP file: {what}")]
+    Incomplete { path: PathBuf, what: String },
+    #[error("{path}: not a readable MCAP file: {what} (record at byte {offset})")]
+    Corrupt {
+        path: PathBuf,
+        offset: u64,
+        what: String,
+    },
+    #[error("{error}; the incomplete file {} was removed", partial.display())]
+    Removed {
+        partial: PathBuf,
+        error: Box<TelemetryError>,
+    },
+    #[error(transparent)]
+    Clobber(#[from] flightbench_io::clobber::Clobber),
+    #[error(
+        "{path}: message {sequence} on topic `{topic}` at log time {log_time} ns comes after one \
+         at {previous} ns (`{previous_topic}`): the file is not in log-time order"
+    )]
+    Unordered {
+        path: PathBuf,
+        topic: String,
+        sequence: u32,
+        log_time: u64,
+        previous: u64,
+        previous_topic: String,
+    },
+    #[error("live view on {what}: {reason}")]
+    Live { what: String, reason: String },
+    #[error("MCAP write failed on topic `{topic}`: {source}")]
+    Write {
+        topic: String,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error("protobuf encoding of topic `{topic}` failed: {source}")]
+    Encode {
+        topic: String,
+        #[source]
+        source: prost::EncodeError,
+    },
+    #[error(
+        "{path}: schema `{schema}` of topic `{topic}` is not a valid FileDescriptorSet: {reason}"
+    )]
+    Schema {
+        path: PathBuf,
+        topic: String,
+        schema: String,
+        reason: String,
+    },
+    #[error(
+        "{path}: message {sequence} on topic `{topic}` does not decode as `{schema}`: {reason}"
+    )]
+    Decode {
+        path: PathBuf,
+        topic: String,
+        schema: String,
+        sequence: u32,
+        reason: String,
+    },
+    #[error("bad message path `{path}`: {reason} (expected `/topic.field[index].field`)")]
+    BadPath { path: String, reason: String },
+    #[error("unknown topic `{topic}` in path `{path}`; topics in the file: {available}")]
+    UnknownTopic {
+        path: String,
+        topic: String,
+        available: String,
+    },
+    #[error("unknown field `{field}` in path `{path}`; fields of `{message}`: {available}")]
+    UnknownField {
+        path: String,
+        field: String,
+        message: String,
+        available: String,
+    },
+    #[error("path `{path}`: {reason}")]
+    NotNumeric { path: String, reason: String },
+    #[error("topic `{topic}`: no schema for `{schema}` available")]
+    MissingSchema { topic: String, schema: String },
+    #[error(transparent)]
+    Metrics(#[from] flightbench_core::metrics::MetricsError),
+    #[error("the MCAP writer was already finished")]
+    Finished,
+    #[error("{path}: the chunk compression thread stopped: {reason}")]
+    Worker { path: PathBuf, reason: String },
+    #[error("MCAP option `{field}` = {value}: {reason}")]
+    Option {
+        field: &'static str,
+        value: String,
+        reason: &'static str,
+    },
+}
+
+impl TelemetryError {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,266 @@
+//! `flightbench recover IN OUT`: a valid, indexed, summary-bearing MCAP file from what a
+//! damaged or truncated one still holds (a killed writer's file has no summary or footer).
+//!
+//! The input is scanned in [`Mode::Recover`] (streaming: memory is bounded by a chunk) and
+//! every complete record is written to OUT as it is met: the same schemas and channels
+//! (with their ids), every message of every complete, CRC-checked chunk in file order, the
+//! complete records of an unfinished trailing chunk (decompressed as a stream, each message
+//! decoded with its schema; see [`super::read`]), then the metadata and attachments. OUT is
+//! written as a partial file and moved into place only once complete; it is read back
+//! strictly before the command reports success.
+
+use super::error::TelemetryError;
+use super::read::{scan_file, Contents, DecodeAll, MessageRef, Mode, Visitor};
+use super::writer::{Guarded, IoFault, PartialFile};
+use mcap::records::MessageHeader;
+use std::collections::{BTreeMap, BTreeSet};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// What a recovery read and wrote.
+#[derive(Debug, Clone)]
+pub struct Recovery {
+    /// The input as scanned (how far it was read, what it held, why it stopped).
+    pub input: Contents,
+    pub output: PathBuf,
+    pub output_messages: u64,
+    pub output_chunks: u32,
+    pub output_bytes: u64,
+}
+
+type Out = mcap::Writer<Guarded<BufWriter<File>>>;
+
+struct Rewrite {
+    name: PathBuf,
+    out: Option<Guarded<BufWriter<File>>>,
+    writer: Option<Out>,
+    fault: IoFault,
+    schemas: BTreeSet<u16>,
+    channels: BTreeSet<u16>,
+    compression: Option<mcap::Compression>,
+}
+
+fn write_err(topic: &str) -> impl FnOnce(mcap::McapError) -> TelemetryError + '_ {
+    move |source| TelemetryError::Write {
+        topic: topic.to_string(),
+        source,
+    }
+}
+
+impl Rewrite {
+    fn writer(&mut self, c: &Contents) -> Result<&mut Out, TelemetryError> {
+        if self.writer.is_none() {
+            let out = self.out.take().ok_or(TelemetryError::Finished)?;
+            let library = format!(
+                "{}; recovered by flightbench {}",
+                c.library,
+                super::provenance::CRATE_VERSION
+            );
+            let w = mcap::WriteOptions::new()
+                .compression(self.compression)
+                .compression_level(1)
+                .chunk_size(Some(512 << 10))
+                .profile(c.profile.clone())
+                .library(library)
+                .create(out)
+                .map_err(write_err("<header>"))?;
+            self.writer = Some(w);
+        }
+        Ok(self.writer.as_mut().expect("set above"))
+    }
+
+    fn check(&self) -> Result<(), TelemetryError> {
+        match self.fault.error() {
+            Some(e) => Err(TelemetryError::io(&self.name, e)),
+            None => Ok(()),
+        }
+    }
+
+    /// Add channel `id` (and its schema) unless already added.
+    fn channel(&mut self, c: &Contents, id: u16) -> Result<(), TelemetryError> {
+        if self.channels.contains(&id) {
+            return Ok(());
+        }
+        let ch = c
+            .channels
+            .get(&id)
+            .ok_or_else(|| TelemetryError::Incomplete {
+                path: c.path.clone(),
+                what: format!("no channel with id {id}"),
+            })?;
+        let mut schema_id = ch.schema_id;
+        if schema_id != 0 && !self.schemas.contains(&schema_id) {
+            match c.schemas.get(&schema_id) {
+                Some(s) => {
+                    let (name, encoding, data) = (&s.name, &s.encoding, &s.data);
+                    self.writer(c)?
+                        .add_schema_with_id(schema_id, name, encoding, data)
+                        .map_err(write_err(&ch.topic))?;
+                    self.schemas.insert(schema_id);
+                }
+                // A channel whose schema was lost keeps its messages, schemaless.
+                None => schema_id = 0,
+            }
+        }
+        self.writer(c)?
+            .add_channel_with_id(id, schema_id, &ch.topic, &ch.message_encoding, &ch.metadata)
+            .map_err(write_err(&ch.topic))?;
+        self.channels.insert(id);
+        Ok(())
+    }
+}
+
+impl Visitor for Rewrite {
+    fn message(&mut self, c: &Contents, m: &MessageRef<'_>) -> Result<(), TelemetryError> {
+        self.check()?;
+        self.channel(c, m.channel_id)?;
+        let topic = c
+            .channels
+            .get(&m.channel_id)
+            .map_or("?", |ch| ch.topic.as_str());
+        self.writer
+            .as_mut()
+            .ok_or(TelemetryError::Finished)?
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: m.channel_id,
+                    sequence: m.sequence,
+                    log_time: m.log_time,
+                    publish_time: m.publish_time,
+                },
+                m.data,
+            )
+            .map_err(write_err(topic))
+    }
+}
+
+/// Recover `input` into `output` (refused onto the input itself or a campaign file; an
+/// existing `output` needs `force`).
+pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovery, TelemetryError> {
+    flightbench_io::clobber::check(output, &[input], force)?;
+    // The input must at least open and start as MCAP before OUT is created.
+    super::read::check_start(input)?;
+    let (partial, file) = PartialFile::create(output, force)?;
+    let out = Guarded::new(BufWriter::new(file));
+    let mut rw = Rewrite {
+        name: output.to_path_buf(),
+        fault: out.fault().clone(),
+        out: Some(out),
+        writer: None,
+        schemas: BTreeSet::new(),
+        channels: BTreeSet::new(),
+        compression: Some(mcap::Compression::Zstd),
+    };
+    let written = (|| {
+        let c = scan_file(input, Mode::Recover, &mut rw)?;
+        // Channels without messages, then metadata and attachments.
+        for id in c.channels.keys() {
+            rw.channel(&c, *id)?;
+        }
+        let w = rw.writer(&c)?;
+        for (name, kv) in &c.metadata {
+            w.write_metadata(&mcap::records::Metadata {
+                name: name.clone(),
+                metadata: kv.clone(),
+            })
+            .map_err(write_err("<metadata>"))?;
+        }
+        for a in &c.attachments {
+            w.attach(&mcap::Attachment {
+                log_time: a.log_time,
+                create_time: a.create_time,
+                name: a.name.clone(),
+                media_type: a.media_type.clone(),
+                data: std::borrow::Cow::Borrowed(&a.data),
+            })
+            .map_err(write_err("<attachment>"))?;
+        }
+        let summary = w.finish().map_err(write_err("<summary>"))?;
+        let out = rw.writer.take().expect("created above").into_inner();
+        if let Some(e) = out.fault().error() {
+            return Err(TelemetryError::io(output, e));
+        }
+        let file = out
+            .into_inner()
+            .into_inner()
+            .map_err(|e| TelemetryError::io(output, e.into_error()))?;
+        file.sync_all().map_err(|e| TelemetryError::io(output, e))?;
+        let stats = summary.stats.unwrap_or_default();
+        Ok((c, stats))
+    })();
+    let (input_contents, stats) = match written {
+        Ok(x) => x,
+        Err(e) => return Err(partial.abandon(e)),
+    };
+    // Read the new file back strictly (complete, every CRC, every message decoded) before
+    // it takes the name.
+    let mut check = DecodeAll::default();
+    let back = match scan_file(&partial.partial, Mode::Strict, &mut check) {
+        Ok(c) => c,
+        Err(e) => return Err(partial.abandon(e)),
+    };
+    if back.message_count != input_contents.message_count {
+        let e = TelemetryError::Incomplete {
+            path: output.to_path_buf(),
+            what: format!(
+                "the recovered file holds {} messages, {} were read",
+                back.message_count, input_contents.message_count
+            ),
+        };
+        return Err(partial.abandon(e));
+    }
+    let output_bytes = back.file_size;
+    partial.commit()?;
+    Ok(Recovery {
+        input: input_contents,
+        output: output.to_path_buf(),
+        output_messages: stats.message_count,
+        output_chunks: stats.chunk_count,
+        output_bytes,
+    })
+}
+
+impl std::fmt::Display for Recovery {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.input;
+        match &c.truncation {
+            None => writeln!(
+                f,
+                "{}: a complete MCAP file; rewritten as it is",
+                c.path.display()
+            )?,
+            Some(t) if t.corrupt => writeln!(
+                f,
+                "{}: damaged at byte {}: {}; everything before it was recovered",
+                c.path.display(),
+                t.offset,
+                t.reason
+            )?,
+            Some(t) => writeln!(f, "{}: {}", c.path.display(), t.reason)?,
+        }
+        writeln!(f, "recovered: {}", c.recovery_summary())?;
+        let per_channel: BTreeMap<&str, u64> = c
+            .channels
+            .iter()
+            .map(|(id, ch)| {
+                (
+                    ch.topic.as_str(),
+                    c.channel_message_counts.get(id).copied().unwrap_or(0),
+                )
+            })
+            .collect();
+        for (topic, n) in per_channel {
+            writeln!(f, "  {topic}: {n} messages")?;
+        }
+        writeln!(
+            f,
+            "wrote {}: {} messages in {} chunks, {} bytes, with summary and indexes (read back: \
+             complete, CRCs validated, every message decoded)",
+            self.output.display(),
+            self.output_messages,
+            self.output_chunks,
+            self.output_bytes
+        )
+    }
+}
