@@ -16,6 +16,7 @@
 
 pub mod config;
 pub mod control;
+pub mod format;
 pub mod metrics;
 pub mod model;
 pub mod registry;

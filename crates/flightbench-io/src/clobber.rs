@@ -4,23 +4,15 @@
 //! Refused whatever `--force` says:
 //! * the output is one of the command's own inputs (the same file, also through a symbolic or
 //!   hard link: compared by device and inode);
-//! * the output is one of a campaign directory's own files (`manifest.json`, `runs.jsonl`,
-//!   `runs.csv`, `summary.json`, `report.html`, the lock, anything under `mcap/`);
+//! * the output is one of a campaign directory's own files ([`crate::campaign_files`]: the
+//!   manifest, journal, tables, summary, report, traces, verdict, lock, anything under `mcap/`);
 //! * the output is a directory.
 //!
 //! Refused without `--force`: an existing, unrelated file.
 
 use std::path::{Path, PathBuf};
 
-/// The files a campaign directory owns (see the campaign crate's `output` module).
-pub const CAMPAIGN_FILES: [&str; 6] = [
-    "manifest.json",
-    "runs.jsonl",
-    "runs.csv",
-    "summary.json",
-    "report.html",
-    ".lock",
-];
+use crate::campaign_files::{MANIFEST, OWNED, RETAINED_DIR};
 
 /// Why an output path was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -78,19 +70,18 @@ fn resolve(path: &Path) -> PathBuf {
 }
 
 /// The campaign directory `path` would be a file of, if any: its parent holds a
-/// `manifest.json` and the name is one of [`CAMPAIGN_FILES`], or it lies under such a
+/// `manifest.json` and the name is one of [`OWNED`], or it lies under such a
 /// directory's `mcap/`.
 fn campaign_dir_of(path: &Path) -> Option<PathBuf> {
     let path = resolve(path);
     let parent = path.parent()?;
     let name = path.file_name()?.to_string_lossy().into_owned();
-    if parent.join("manifest.json").is_file() && CAMPAIGN_FILES.contains(&name.as_str()) {
+    if parent.join(MANIFEST).is_file() && OWNED.contains(&name.as_str()) {
         return Some(parent.to_path_buf());
     }
     path.ancestors().skip(1).find_map(|a| {
-        (a.file_name().is_some_and(|n| n == "mcap")
-            && a.parent()
-                .is_some_and(|d| d.join("manifest.json").is_file()))
+        (a.file_name().is_some_and(|n| n == RETAINED_DIR)
+            && a.parent().is_some_and(|d| d.join(MANIFEST).is_file()))
         .then(|| a.parent().map(Path::to_path_buf))
         .flatten()
     })
@@ -177,7 +168,7 @@ mod tests {
         let d = scratch("campaign");
         std::fs::write(d.join("manifest.json"), "{}").unwrap();
         std::fs::create_dir_all(d.join("mcap")).unwrap();
-        for name in CAMPAIGN_FILES {
+        for name in OWNED {
             let e = check(&d.join(name), &[], true).unwrap_err();
             assert!(matches!(e, Clobber::CampaignFile { .. }), "{name}: {e}");
         }
