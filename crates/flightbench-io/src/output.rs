@@ -314,8 +314,7 @@ pub fn write_all_or_none(files: &[(&Path, &[u8])], target: Target<'_>) -> Result
             let _ = std::fs::remove_file(b);
         }
     };
-    let mut done = 0;
-    for out in outs {
+    for (done, out) in outs.into_iter().enumerate() {
         if let Err(e) = out.commit() {
             // Undo the renames already made (the remaining temporaries drop with `outs`).
             for ((replaced, _), backup) in files[..done].iter().zip(&backups) {
@@ -331,7 +330,6 @@ pub fn write_all_or_none(files: &[(&Path, &[u8])], target: Target<'_>) -> Result
             drop_backups();
             return Err(e);
         }
-        done += 1;
     }
     drop_backups();
     Ok(())
