@@ -101,7 +101,7 @@ fn usage_errors_exit_2_and_help_exits_0() {
 }
 
 #[test]
-fn bad_airframe_file_exits_1_naming_file_field_value() {
+fn bad_airframe_file_exits_2_naming_file_field_value() {
     let dir = std::env::temp_dir().join(format!("flightbench-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bad.toml");
@@ -109,7 +109,7 @@ fn bad_airframe_file_exits_1_naming_file_field_value() {
         .replace("chord_m = 3.45", "chord_m = -3.45");
     std::fs::write(&path, text).unwrap();
     let o = flightbench(&["trim", "--airframe", path.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
     assert!(
         err.contains("bad.toml") && err.contains("geometry.chord_m") && err.contains("-3.45"),

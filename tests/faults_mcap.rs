@@ -424,7 +424,7 @@ fn a_file_cut_at_any_byte_recovers_every_complete_record_without_panic() {
             assert!(err.contains("warning:"), "cut at {at}: {err}");
         } else {
             // Cut before the first chunk: no channel to export from, said clearly.
-            assert_eq!(code, Some(1), "cut at {at}: {err}");
+            assert_eq!(code, Some(2), "cut at {at}: {err}");
             assert!(err.contains("unknown topic `/plant/state`"), "{err}");
         }
 
@@ -633,7 +633,7 @@ fn export_never_writes_over_its_input_and_needs_force_for_an_existing_file() {
             }
             let (code, _, err) = flightbench(&args);
             assert_no_panic("export onto its input", &err);
-            assert_eq!(code, Some(1), "{args:?}: {err}");
+            assert_eq!(code, Some(2), "{args:?}: {err}");
             assert!(err.contains("refusing to write over an input"), "{err}");
             unchanged(&input, &before, "export onto its input");
         }
@@ -649,7 +649,7 @@ fn export_never_writes_over_its_input_and_needs_force_for_an_existing_file() {
         s(&other),
     ];
     let (code, _, err) = flightbench(&args);
-    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--force") && err.contains(s(&other)), "{err}");
     unchanged(&other, b"keep me\n", "export without --force");
     let (code, _, err) = flightbench(&[&args[..], &["--force"]].concat());
@@ -674,14 +674,14 @@ fn recover_never_writes_over_its_input() {
     for target in [&input, &dotted] {
         let (code, _, err) = flightbench(&["recover", s(&input), s(target), "--force"]);
         assert_no_panic("recover onto its input", &err);
-        assert_eq!(code, Some(1), "{err}");
+        assert_eq!(code, Some(2), "{err}");
         assert!(err.contains("refusing to write over an input"), "{err}");
         unchanged(&input, &before, "recover onto its input");
     }
     let out = d.join("out.mcap");
     std::fs::write(&out, "x").unwrap();
     let (code, _, err) = flightbench(&["recover", s(&input), s(&out)]);
-    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("--force"), "{err}");
     let (code, _, err) = flightbench(&["recover", s(&input), s(&out), "--force"]);
     assert_eq!(code, Some(0), "{err}");
@@ -710,7 +710,7 @@ fn run_mcap_never_writes_over_a_campaign_file_or_its_scenario() {
     ] {
         let (code, _, err) = flightbench(&["run", "herbst-case1", "--mcap", s(&target), "--force"]);
         assert_no_panic("run --mcap onto a campaign file", &err);
-        assert_eq!(code, Some(1), "{err}");
+        assert_eq!(code, Some(2), "{err}");
         assert!(err.contains("campaign directory"), "{err}");
         unchanged(&target, &before, "run --mcap onto a campaign file");
     }
@@ -719,7 +719,7 @@ fn run_mcap_never_writes_over_a_campaign_file_or_its_scenario() {
     let scenario = d.join("herbst.toml");
     std::fs::write(&scenario, &toml).unwrap();
     let (code, _, err) = flightbench(&["run", s(&scenario), "--mcap", s(&scenario), "--force"]);
-    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("refusing to write over an input"), "{err}");
     unchanged(&scenario, toml.as_bytes(), "run --mcap onto its scenario");
     let leftovers: Vec<_> = std::fs::read_dir(&d)

@@ -45,7 +45,7 @@ fn run_refuses_to_overwrite_unless_forced() {
     let before = std::fs::read(path).unwrap();
     let same = |a: &[u8], b: &[u8]| a.len() == b.len() && a == b;
     let o = flightbench(&["run", "herbst-case1", "--mcap", s(path)]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(
         err.contains("exists") && err.contains("--force") && err.contains("herbst.mcap"),
@@ -174,7 +174,7 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
         "--csv",
         s(&csv),
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(err.contains("unknown field `alpha`"), "{err}");
     assert!(err.contains("flightbench.v1.PlantState"), "{err}");
@@ -191,7 +191,7 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
         "--csv",
         "-",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr).contains("position_deg"),
         "{}",
@@ -205,7 +205,7 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
         "--csv",
         "-",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     assert!(
         text(&o.stderr).contains("theta2_hat[0]"),
         "{}",
@@ -219,7 +219,7 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
         "--csv",
         "-",
     ]);
-    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(
         err.contains("unknown topic `/plant/stat`") && err.contains("/plant/state"),
@@ -227,8 +227,9 @@ fn export_of_an_unknown_field_lists_the_fields_of_the_topic() {
     );
 }
 
-/// `inspect` and `export` on a damaged file: exit 1, an error naming the file, no panic.
-fn assert_clear_failure(path: &Path, expect: &str) {
+/// `inspect` and `export` on a damaged (1) or missing, empty or non-MCAP file (2): exit
+/// `code`, an error naming the file, no panic.
+fn assert_clear_failure(path: &Path, expect: &str, code: i32) {
     let csv = dir().join("damaged.csv");
     for args in [
         vec!["inspect", s(path)],
@@ -243,7 +244,7 @@ fn assert_clear_failure(path: &Path, expect: &str) {
     ] {
         let o = flightbench(&args);
         let err = text(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert!(err.starts_with("error: "), "{args:?}: {err}");
         assert!(
@@ -303,7 +304,7 @@ fn truncated_files_are_listed_as_far_as_readable_and_exported_with_a_warning() {
             let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
             assert!(rows > 1, "{name}: {rows} lines");
         } else {
-            assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+            assert_eq!(o.status.code(), Some(2), "{name}: {err}");
             assert!(err.contains("unknown topic"), "{name}: {err}");
         }
     }
@@ -319,7 +320,7 @@ fn a_flipped_byte_inside_a_compressed_chunk_is_a_clear_error() {
         damaged[(chunk.chunk_start_offset + at) as usize] ^= 0x5a;
         let path = dir().join(format!("flipped-{at}.mcap"));
         std::fs::write(&path, &damaged).unwrap();
-        assert_clear_failure(&path, "not a readable MCAP file");
+        assert_clear_failure(&path, "not a readable MCAP file", 1);
     }
 }
 
@@ -328,7 +329,7 @@ fn an_empty_file_is_a_clear_error() {
     let path = dir().join("empty.mcap");
     std::fs::create_dir_all(dir()).unwrap();
     std::fs::write(&path, b"").unwrap();
-    assert_clear_failure(&path, "file is empty");
+    assert_clear_failure(&path, "file is empty", 2);
 }
 
 #[test]
@@ -336,9 +337,9 @@ fn a_non_mcap_file_is_a_clear_error() {
     let path = dir().join("not-mcap.mcap");
     std::fs::create_dir_all(dir()).unwrap();
     std::fs::write(&path, "t_s,alpha_deg\n0,10\n").unwrap();
-    assert_clear_failure(&path, "not an MCAP file");
+    assert_clear_failure(&path, "not an MCAP file", 2);
     let missing = dir().join("does-not-exist.mcap");
-    assert_clear_failure(&missing, "No such file");
+    assert_clear_failure(&missing, "No such file", 2);
 }
 
 #[test]

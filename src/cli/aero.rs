@@ -1,6 +1,7 @@
 //! `flightbench aero`: the aerodynamic build-up at one point (MODEL.md §4, §4.6), for people and
 //! for checks — static + damping coefficients, no unsteady states, no uncertainty, no thrust.
 
+use super::bad_input;
 use flightbench_core::model::aero::Trig;
 use flightbench_core::model::aerodynamics::AeroModel;
 use serde::Serialize;
@@ -60,7 +61,7 @@ struct Coefficients {
 
 fn check(name: &str, v: f64, lo: f64, hi: f64) -> anyhow::Result<()> {
     if !v.is_finite() || v < lo || v > hi {
-        anyhow::bail!("--{name} = {v}: must be a finite number in [{lo}, {hi}]");
+        bad_input!("--{name} = {v}: must be a finite number in [{lo}, {hi}]");
     }
     Ok(())
 }
@@ -83,14 +84,14 @@ pub fn run(args: &AeroArgs) -> anyhow::Result<i32> {
         check(n, v, -100.0, 100.0)?;
     }
     if !args.vt_m_s.is_finite() || args.vt_m_s <= 0.0 {
-        anyhow::bail!("--vt-m-s = {}: must be a positive airspeed", args.vt_m_s);
+        bad_input!("--vt-m-s = {}: must be a positive airspeed", args.vt_m_s);
     }
     let mut af = super::load_airframe(Some(&args.airframe))?;
     if let Some(x) = args.xcg_frac {
         check("xcg-frac", x, -1.0, 2.0)?;
         match &mut af.aero {
             AeroModel::Tables(t) => t.x_cg_frac = x,
-            AeroModel::Surrogate => anyhow::bail!(
+            AeroModel::Surrogate => bad_input!(
                 "--xcg-frac = {x}: the surrogate's coefficients are about the actual CG (MODEL.md §4); \
                  only a table airframe has a data reference to transfer from"
             ),

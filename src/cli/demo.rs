@@ -1,6 +1,7 @@
 //! `flightbench demo`: trim and an open-loop response (the bench's main job until the closed
 //! loop lands).
 
+use super::bad_input;
 use flightbench_core::model::{trim, Plant, PlantState, TrimRequest};
 use flightbench_core::sim::{simulate, steps_for, Envelope, OpenLoop, DEFAULT_STEP_S};
 use std::time::Instant;
@@ -8,7 +9,7 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
     /// Simulated duration [s].
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub duration_s: f64,
     /// Elevator doublet amplitude [deg] (+ for 1 s from t = 1 s, − for 1 s after).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
@@ -21,10 +22,10 @@ pub struct DemoArgs {
 
 pub fn run(args: &DemoArgs) -> anyhow::Result<i32> {
     if !args.duration_s.is_finite() || args.duration_s <= 0.0 || args.duration_s > 600.0 {
-        anyhow::bail!("--duration-s = {}: must lie in (0, 600]", args.duration_s);
+        bad_input!("--duration-s = {}: must lie in (0, 600]", args.duration_s);
     }
     if !args.doublet_deg.is_finite() || args.doublet_deg.abs() > 20.0 {
-        anyhow::bail!(
+        bad_input!(
             "--doublet-deg = {}: must lie in [-20, 20]",
             args.doublet_deg
         );

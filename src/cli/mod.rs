@@ -128,6 +128,44 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     }
 }
 
+/// A value on the command line that the command refuses (exit 2): the message names the flag
+/// and the value.
+#[derive(Debug)]
+pub struct BadInput(String);
+
+impl BadInput {
+    pub fn new(message: impl Into<String>) -> Self {
+        Self(message.into())
+    }
+}
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadInput {}
+
+/// Refuse a command-line value: `Err(BadInput)` with this message.
+macro_rules! bad_input {
+    ($($arg:tt)*) => {
+        return Err($crate::cli::BadInput::new(format!($($arg)*)).into())
+    };
+}
+pub(crate) use bad_input;
+
+/// The files a command reads that no library error type tells from its outputs (the MCAP
+/// inputs of `inspect`, `export` and `recover`): an error reading one is bad input.
+pub fn input_files(cli: &Cli) -> Vec<std::path::PathBuf> {
+    match &cli.command {
+        Command::Inspect(a) => vec![a.path.clone()],
+        Command::Export(a) => vec![a.path.clone()],
+        Command::Recover(a) => vec![a.input.clone()],
+        _ => Vec::new(),
+    }
+}
+
 /// Load the airframe named on the command line (a built-in name, an airframe TOML or a
 /// directory of tables), or the built-in surrogate.
 pub fn load_airframe(

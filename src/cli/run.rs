@@ -82,8 +82,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
     } else {
         match &args.mcap {
             Some(path) => {
-                let sink = mcap_sink(&sc, &args.scenario, path, args.force, args.mcap_every)?;
+                // Handlers first: a signal once the partial file exists finishes it.
                 let interrupt = interrupt();
+                let sink = mcap_sink(&sc, &args.scenario, path, args.force, args.mcap_every)?;
                 let (result, summary) = fly(&sc, sink, &interrupt)?;
                 if let Some(s) = &summary {
                     report_file(path, s);

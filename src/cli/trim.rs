@@ -1,5 +1,6 @@
 //! `flightbench trim`.
 
+use super::bad_input;
 use flightbench_core::model::{trim, Plant, TrimRequest, Uncertainty, ACTUATOR_NAMES};
 use serde::Serialize;
 
@@ -9,7 +10,7 @@ pub struct TrimArgs {
     #[arg(long, default_value_t = 7.5, allow_negative_numbers = true)]
     pub alpha_deg: f64,
     /// Altitude [m].
-    #[arg(long, default_value_t = 5000.0)]
+    #[arg(long, default_value_t = 5000.0, allow_negative_numbers = true)]
     pub altitude_m: f64,
     /// Airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a
     /// directory of tables (default: the built-in F-16/MATV-class surrogate).
@@ -53,13 +54,13 @@ struct SweepRow {
 fn parse_sweep(text: &str) -> anyhow::Result<Vec<f64>> {
     let parts: Vec<&str> = text.split(':').collect();
     let bad = || {
-        anyhow::anyhow!(
+        super::BadInput::new(format!(
             "--sweep-alpha-deg = {text:?}: expected FROM:TO:STEP in degrees with STEP > 0 and \
              FROM <= TO, e.g. -5:60:2.5"
-        )
+        ))
     };
     let [a, b, st] = parts[..] else {
-        return Err(bad());
+        return Err(bad().into());
     };
     let (a, b, st): (f64, f64, f64) = (
         a.trim().parse().map_err(|_| bad())?,
@@ -67,15 +68,17 @@ fn parse_sweep(text: &str) -> anyhow::Result<Vec<f64>> {
         st.trim().parse().map_err(|_| bad())?,
     );
     if !(a.is_finite() && b.is_finite() && st.is_finite()) || st <= 0.0 || a > b {
-        return Err(bad());
+        return Err(bad().into());
     }
-    let n = ((b - a) / st + 1e-9).floor() as usize;
-    if n > 10_000 {
-        anyhow::bail!(
+    // Counted in f64: the count of a huge span in tiny steps overflows any integer.
+    let steps = ((b - a) / st + 1e-9).floor();
+    if steps > 10_000.0 {
+        bad_input!(
             "--sweep-alpha-deg = {text:?}: {} points is too many (at most 10000)",
-            n + 1
+            steps + 1.0
         );
     }
+    let n = steps as usize;
     Ok((0..=n).map(|i| a + i as f64 * st).collect())
 }
 
