@@ -8,7 +8,8 @@
 //! linear in the run count, so the ratio at 16 runs is the ratio at 1000).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::{Campaign, McapRetainer, DEFAULT_SPEC_TOML};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -57,11 +58,9 @@ fn campaign_benches(c: &mut Criterion) {
             b.iter_batched(
                 fresh_dir,
                 |dir| {
-                    let opts = RunOptions {
-                        threads: Some(threads),
-                        skip_traces,
-                        ..Default::default()
-                    };
+                    let opts = RunOptions::default()
+                        .threads(threads)
+                        .skip_traces(skip_traces);
                     let o = run_campaign(campaign, &dir, &opts, &mut NoProgress, &McapRetainer)
                         .expect("campaign");
                     let _ = std::fs::remove_dir_all(&dir);

@@ -6,9 +6,10 @@
 mod common;
 
 use common::*;
-use flightbench::campaign::merge::merge;
+use flightbench::campaign::merge_shards as merge;
 use flightbench::campaign::output::Shard;
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::{Campaign, CampaignError, JsonRetainer};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -282,11 +283,7 @@ fn a_killed_campaign_resumed_equals_the_uninterrupted_one() {
 
 fn shard_dir(c: &Campaign, name: &str, shard: Shard) -> PathBuf {
     let d = fresh_dir(name);
-    let opts = RunOptions {
-        threads: Some(1),
-        shard: Some(shard),
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(1).shard(shard);
     run_campaign(c, &d, &opts, &mut NoProgress, &JsonRetainer).unwrap();
     d
 }

@@ -7,11 +7,12 @@ mod common;
 
 use common::*;
 use flightbench::campaign::directory::read_journal;
-use flightbench::campaign::merge::merge;
+use flightbench::campaign::merge_shards as merge;
 use flightbench::campaign::output::Shard;
 use flightbench::campaign::record::run_one;
 use flightbench::campaign::retain::run_stem;
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::JsonRetainer;
 use std::path::PathBuf;
 
@@ -50,11 +51,9 @@ fn thread_count_shards_and_extension_give_identical_results() {
     let mut shards: Vec<PathBuf> = Vec::new();
     for i in [2u64, 0, 1] {
         let d = fresh_dir(&format!("det/shard-{i}"));
-        let opts = RunOptions {
-            threads: Some(2),
-            shard: Some(Shard::new(i, 3).unwrap()),
-            ..Default::default()
-        };
+        let opts = RunOptions::default()
+            .threads(2)
+            .shard(Shard::new(i, 3).unwrap());
         let o = run_campaign(&c, &d, &opts, &mut NoProgress, &JsonRetainer).unwrap();
         assert!(o.complete);
         assert_eq!(o.summary.runs, if i == 0 { 14 } else { 13 });
@@ -91,11 +90,7 @@ fn thread_count_shards_and_extension_give_identical_results() {
     assert_eq!(o.summary.runs, 20);
     let first20: Vec<&str> = csv.lines().take(21).collect();
     assert_eq!(read(&ext, "runs.csv").lines().collect::<Vec<_>>(), first20);
-    let opts = RunOptions {
-        threads: Some(2),
-        resume: true,
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(2).resume(true);
     let o = run_campaign(&c, &ext, &opts, &mut NoProgress, &JsonRetainer).unwrap();
     assert_eq!(o.timing.runs_executed, 20, "only the new indices run");
     assert_eq!(csv, read(&ext, "runs.csv"), "extended: runs.csv");

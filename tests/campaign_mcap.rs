@@ -8,7 +8,8 @@ mod common;
 use common::*;
 use flightbench::campaign::directory::read_journal;
 use flightbench::campaign::retain::run_stem;
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::McapRetainer;
 use flightbench::telemetry::read::read_file;
 use std::process::Command;
@@ -17,10 +18,7 @@ use std::process::Command;
 fn worst_runs_are_retained_as_mcap_and_rerun_writes_the_same_telemetry() {
     let c = short_campaign(12);
     let dir = fresh_dir("mcap/campaign");
-    let opts = RunOptions {
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(2);
     let o = run_campaign(&c, &dir, &opts, &mut NoProgress, &McapRetainer).unwrap();
     assert!(o.complete);
     let records = read_journal(&dir, false).unwrap();

@@ -9,7 +9,8 @@ mod common;
 
 use common::*;
 use flightbench::campaign::compare::compare;
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::traces::{signal, TraceSet, POINTS};
 use flightbench::campaign::{Campaign, McapRetainer, RunStatus};
 use std::process::Command;
@@ -240,10 +241,7 @@ fn more_divergence_is_a_regression_in_every_metric_and_history_marks_the_night()
 fn traces_agree_with_the_metrics_and_listed_runs_are_the_retained_runs() {
     let c = short_campaign(8);
     let dir = fresh_dir("report/traces");
-    let opts = RunOptions {
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(2);
     run_campaign(&c, &dir, &opts, &mut NoProgress, &McapRetainer).unwrap();
     let records = flightbench::campaign::directory::read_journal(&dir, false).unwrap();
     let set = TraceSet::read(&dir).unwrap().expect("traces.bin");
@@ -351,11 +349,9 @@ fn merged_and_resumed_campaigns_hold_the_unsharded_traces() {
     let mut shards = Vec::new();
     for i in 0..2 {
         let d = fresh_dir(&format!("report/traces-shard-{i}"));
-        let opts = RunOptions {
-            threads: Some(1),
-            shard: Some(Shard::new(i, 2).unwrap()),
-            ..Default::default()
-        };
+        let opts = RunOptions::default()
+            .threads(1)
+            .shard(Shard::new(i, 2).unwrap());
         run_campaign(
             &c,
             &d,
@@ -367,7 +363,7 @@ fn merged_and_resumed_campaigns_hold_the_unsharded_traces() {
         shards.push(d);
     }
     let merged = fresh_dir("report/traces-merged");
-    flightbench::campaign::merge::merge(&shards, &merged, &flightbench::campaign::JsonRetainer)
+    flightbench::campaign::merge_shards(&shards, &merged, &flightbench::campaign::JsonRetainer)
         .unwrap();
     let a = TraceSet::read(&whole).unwrap().unwrap();
     let b = TraceSet::read(&merged).unwrap().unwrap();
@@ -375,11 +371,7 @@ fn merged_and_resumed_campaigns_hold_the_unsharded_traces() {
     assert_eq!(a, b);
     // Stopped after 4 runs, then resumed: every run traced once.
     let resumed = fresh_dir("report/traces-resumed");
-    let stop = RunOptions {
-        threads: Some(1),
-        stop_after: Some(4),
-        ..Default::default()
-    };
+    let stop = RunOptions::default().threads(1).stop_after(4);
     let o = run_campaign(
         &c,
         &resumed,
@@ -389,11 +381,7 @@ fn merged_and_resumed_campaigns_hold_the_unsharded_traces() {
     )
     .unwrap();
     assert!(!o.complete);
-    let again = RunOptions {
-        threads: Some(2),
-        resume: true,
-        ..Default::default()
-    };
+    let again = RunOptions::default().threads(2).resume(true);
     run_campaign(
         &c,
         &resumed,

@@ -508,9 +508,10 @@ fn the_history_page_renders_and_marks_the_regression_night() {
     let dir = fresh_dir("report/history-page");
     std::fs::create_dir_all(&dir).unwrap();
     let page = dir.join("history.html");
-    let h = flightbench::campaign::history::write_history(
+    let h = flightbench::campaign::report::history_page::write_history(
         &[good.clone(), good.clone(), bad.clone()],
         &page,
+        false,
     )
     .unwrap();
     assert_eq!(
@@ -537,12 +538,7 @@ fn the_search_page_draws_its_convergence_curves() {
     let campaign = fresh_dir("report/search-campaign");
     run_into(&short_campaign(12), &campaign, 2);
     let out = fresh_dir("report/search");
-    let opts = SearchOptions {
-        budget: Some(16),
-        seeds: Some(2),
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = SearchOptions::default().budget(16).seeds(2).threads(2);
     let o = search(campaign.to_str().unwrap(), &out, &opts).unwrap();
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     let own = html.replace(flightbench::plot::ECHARTS_JS, "");

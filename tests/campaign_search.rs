@@ -666,12 +666,7 @@ fn a_spec_is_flown_as_a_campaign_first_then_searched() {
     let root = fresh_dir("search/spec");
     let spec = write_spec(&root, "short.toml", &short_spec_toml(6, ""));
     let out = root.join("out");
-    let opts = SearchOptions {
-        budget: Some(6),
-        seeds: Some(2),
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = SearchOptions::default().budget(6).seeds(2).threads(2);
     let o = search(s(&spec), &out, &opts).unwrap();
     assert!(out.join("campaign").join("runs.jsonl").is_file());
     assert_eq!(o.result.campaign.runs, 6);
@@ -698,12 +693,7 @@ fn with_a_step_budget_the_rerun_command_still_reproduces_the_worst_case() {
     assert!(text.contains("max_sim_time_s = 5.0"));
     let spec = write_spec(&root, "budget.toml", &text);
     let out = root.join("out");
-    let opts = SearchOptions {
-        budget: Some(4),
-        seeds: Some(2),
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = SearchOptions::default().budget(4).seeds(2).threads(2);
     let r = search(s(&spec), &out, &opts).unwrap().result;
     assert_eq!(r.best.status, "budget", "every run is cut at 5 s");
     assert_eq!(
@@ -729,12 +719,7 @@ fn with_a_step_budget_the_rerun_command_still_reproduces_the_worst_case() {
 fn plain_monte_carlo_beyond_the_campaign_flies_the_campaign_extended() {
     let dir = short_campaign_dir("search/extend", 4);
     let out = dir.parent().unwrap().join("out");
-    let opts = SearchOptions {
-        budget: Some(7),
-        seeds: Some(2),
-        threads: Some(2),
-        ..Default::default()
-    };
+    let opts = SearchOptions::default().budget(7).seeds(2).threads(2);
     let r = search(s(&dir), &out, &opts).unwrap().result;
     let mc: Vec<_> = r
         .evaluations

@@ -8,7 +8,8 @@ mod common;
 use common::*;
 use flightbench::campaign::compare::compare;
 use flightbench::campaign::output::Shard;
-use flightbench::campaign::runner::{run_campaign, NoProgress, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, RunOptions};
 use flightbench::campaign::stats::{demonstrated_pass_rate, runs_needed};
 use flightbench::campaign::{Campaign, JsonRetainer};
 use std::process::Command;
@@ -101,18 +102,12 @@ fn compare_refuses_a_single_shard_or_an_unfinished_campaign() {
     let whole = fresh_dir("verdict/whole");
     run_into(&campaign, &whole, 2);
     let shard = fresh_dir("verdict/shard");
-    let opts = RunOptions {
-        threads: Some(2),
-        shard: Some(Shard { index: 1, count: 3 }),
-        ..Default::default()
-    };
+    let opts = RunOptions::default()
+        .threads(2)
+        .shard(Shard { index: 1, count: 3 });
     run_campaign(&campaign, &shard, &opts, &mut NoProgress, &JsonRetainer).unwrap();
     let unfinished = fresh_dir("verdict/unfinished");
-    let opts = RunOptions {
-        threads: Some(1),
-        stop_after: Some(5),
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(1).stop_after(5);
     let o = run_campaign(
         &campaign,
         &unfinished,

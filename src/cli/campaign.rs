@@ -2,14 +2,16 @@
 //! Parsing and printing only; every step is a call into [`flightbench_campaign`].
 
 use flightbench_campaign::directory::CampaignDir;
-use flightbench_campaign::output::{write_atomic, Manifest, Shard};
+use flightbench_campaign::output::{Manifest, Shard};
 use flightbench_campaign::record::run_one;
+use flightbench_campaign::report::history_page;
 use flightbench_campaign::retain::{rerun_to_mcap, Retainer};
-use flightbench_campaign::runner::{run_campaign, Progress, RunOptions, Tally};
+use flightbench_campaign::runner::{Progress, RunOptions, Tally};
 use flightbench_campaign::{
-    compare, history, merge, report, Campaign, CampaignError, McapRetainer,
+    compare, merge_shards, report, run_campaign, Campaign, CampaignError, McapRetainer,
 };
 use flightbench_io::clobber;
+use flightbench_io::output::{self, Target};
 use flightbench_io::signals::Interrupt;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -192,7 +194,7 @@ pub fn run(cmd: CampaignCommand) -> anyhow::Result<i32> {
         }
         CampaignCommand::Rerun(a) => rerun(&a),
         CampaignCommand::Merge(a) => {
-            let s = merge::merge(&a.dirs, &a.out, retainer())?;
+            let s = merge_shards(&a.dirs, &a.out, retainer())?;
             println!(
                 "merged {} directories into {}: {} of {} runs passed",
                 a.dirs.len(),
@@ -246,13 +248,7 @@ fn report_cmd(a: &ReportArgs) -> anyhow::Result<i32> {
 }
 
 fn history_cmd(a: &HistoryArgs) -> anyhow::Result<i32> {
-    let inputs: Vec<&Path> = a.dirs.iter().map(PathBuf::as_path).collect();
-    for p in [a.out.clone(), a.out.with_extension("json")] {
-        clobber::check(&p, &inputs, a.force).map_err(|e| CampaignError::Usage {
-            message: e.to_string(),
-        })?;
-    }
-    let h = history::write_history(&a.dirs, &a.out)?;
+    let h = history_page::write_history(&a.dirs, &a.out, a.force)?;
     print!("{}", h.to_markdown());
     println!("history: {}", a.out.display());
     Ok(0)
@@ -296,7 +292,8 @@ fn default_out(resume: bool) -> Result<PathBuf, CampaignError> {
     let latest = root.join("latest");
     let io = |p: &Path, e: std::io::Error| CampaignError::Io {
         path: p.display().to_string(),
-        message: e.to_string(),
+        doing: None,
+        source: e,
     };
     if resume {
         return match std::fs::read_link(&latest) {
@@ -331,7 +328,7 @@ fn default_out(resume: bool) -> Result<PathBuf, CampaignError> {
     #[cfg(unix)]
     {
         // Replace the link atomically: a new link beside it, renamed over it.
-        let tmp = root.join(format!(".latest.tmp-{}", std::process::id()));
+        let tmp = output::temporary_beside(&latest, "tmp");
         let _ = std::fs::remove_file(&tmp);
         std::os::unix::fs::symlink(&name, &tmp).map_err(|e| io(&tmp, e))?;
         std::fs::rename(&tmp, &latest).map_err(|e| io(&latest, e))?;
@@ -345,7 +342,8 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
     // that no moment of the command is left to the default action.
     let interrupt = Interrupt::install().map_err(|e| CampaignError::Io {
         path: "<signal handlers>".into(),
-        message: e.to_string(),
+        doing: None,
+        source: e,
     })?;
     let mut campaign = Campaign::load(a.spec.as_deref())?;
     // A baseline that is no campaign directory is refused before the (long) run.
@@ -386,14 +384,11 @@ fn run_cmd(a: &RunArgs) -> anyhow::Result<i32> {
         eprintln!("warning: {w}");
     }
     let shard = Shard::resolve(a.shard.as_deref(), a.shard_count, |k| std::env::var(k).ok())?;
-    let opts = RunOptions {
-        threads: Some(threads),
-        shard: Some(shard),
-        resume: a.resume,
-        stop_after: None,
-        interrupt: Some(interrupt),
-        skip_traces: false,
-    };
+    let opts = RunOptions::default()
+        .threads(threads)
+        .shard(shard)
+        .resume(a.resume)
+        .interrupt(interrupt);
     let mut progress: Box<dyn Progress> = if a.quiet {
         Box::new(flightbench_campaign::runner::NoProgress)
     } else if std::io::stderr().is_terminal() {
@@ -489,7 +484,15 @@ fn rerun(a: &RerunArgs) -> anyhow::Result<i32> {
     }
     let record = match &a.mcap {
         Some(path) => {
-            let rec = rerun_to_mcap(&campaign, a.index, path)?;
+            let mut inputs = vec![dir];
+            if let Some(d) = &opened {
+                inputs.push(&d.path);
+            }
+            let target = Target::User {
+                force: a.force,
+                inputs: &inputs,
+            };
+            let rec = rerun_to_mcap(&campaign, a.index, path, target)?;
             eprintln!("wrote {}", path.display());
             rec
         }
@@ -536,7 +539,14 @@ fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
     let md = v.to_markdown();
     let json = v.to_json();
     // Exit 1 means a regression: an output that cannot be written is a usage error (2).
-    let write = |p: &Path, text: &str| write_atomic(p, text.as_bytes()).map_err(as_usage);
+    let inputs = [a.current.as_path(), a.baseline.as_path()];
+    let write = |p: &Path, text: &str| {
+        let target = Target::User {
+            force: a.force,
+            inputs: &inputs,
+        };
+        output::write(p, target, text.as_bytes()).map_err(|e| as_usage(CampaignError::from(e)))
+    };
     if let Some(p) = &a.markdown_out {
         write(p, &md)?;
     }

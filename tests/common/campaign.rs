@@ -2,7 +2,8 @@
 //! directories under the target directory.
 #![allow(dead_code)]
 
-use flightbench::campaign::runner::{run_campaign, NoProgress, Outcome, RunOptions};
+use flightbench::campaign::run_campaign;
+use flightbench::campaign::runner::{NoProgress, Outcome, RunOptions};
 use flightbench::campaign::summary::Summary;
 use flightbench::campaign::{Campaign, JsonRetainer, DEFAULT_SPEC_TOML};
 use std::path::{Path, PathBuf};
@@ -33,10 +34,7 @@ pub fn fresh_dir(name: &str) -> PathBuf {
 }
 
 pub fn run_into(campaign: &Campaign, dir: &Path, threads: usize) -> Outcome {
-    let opts = RunOptions {
-        threads: Some(threads),
-        ..Default::default()
-    };
+    let opts = RunOptions::default().threads(threads);
     run_campaign(campaign, dir, &opts, &mut NoProgress, &JsonRetainer).unwrap()
 }
 

@@ -10,11 +10,11 @@
 //! split or execution order, and `campaign rerun` reproduces it exactly.
 //!
 //! ```no_run
-//! use flightbench_campaign::{runner, Campaign, JsonRetainer};
+//! use flightbench_campaign::{run_campaign, runner, Campaign, JsonRetainer};
 //! let campaign = Campaign::default_nightly()?.with_runs(40)?;
 //! let out = std::path::Path::new("campaign-out");
-//! let opts = runner::RunOptions { threads: Some(2), ..Default::default() };
-//! let outcome = runner::run_campaign(&campaign, out, &opts, &mut runner::NoProgress, &JsonRetainer)?;
+//! let opts = runner::RunOptions::default().threads(2);
+//! let outcome = run_campaign(&campaign, out, &opts, &mut runner::NoProgress, &JsonRetainer)?;
 //! println!("{} of {} runs passed", outcome.summary.passed, outcome.summary.runs);
 //! # Ok::<(), flightbench_campaign::CampaignError>(())
 //! ```
@@ -25,49 +25,110 @@
 //! decimated trace, [`traces`]), `report.html` ([`report`]), `verdict.json` against a baseline
 //! ([`compare`]), and `mcap/` with the retained runs ([`retain`]). [`history`] sets nights side
 //! by side.
+//!
+//! The crate is cut by job: [`definition`] (what a campaign is), [`execution`] (running,
+//! retaining, locking, merging; it returns outcomes and never renders), [`storage`] (what a
+//! directory holds), [`analysis`] (what the runs say, as data), [`search`] (the worst case) and
+//! [`report`] (every HTML page). Every file is written through the one output rule,
+//! [`flightbench_io::output`].
 
-pub mod compare;
-pub mod directory;
-pub mod dispersion;
-pub mod history;
-pub mod lock;
-pub mod merge;
-pub mod metric;
-pub mod output;
-pub mod plot;
-pub mod record;
+pub mod analysis;
+pub mod definition;
+pub mod execution;
 pub mod report;
-pub mod retain;
-pub mod runner;
 pub mod search;
-pub mod seed;
-pub mod sensitivity;
-pub mod spec;
-pub mod stats;
-pub mod summary;
-pub mod taxonomy;
-pub mod traces;
+pub mod storage;
+
+// The modules by their short paths (`flightbench_campaign::spec`, `::runner`, …).
+pub use analysis::{compare, history, sensitivity, stats, summary, taxonomy};
+pub use definition::{dispersion, metric, seed, spec};
+pub use execution::{lock, merge, retain, runner};
+pub use report::plot;
+pub use storage::{directory, output, record, traces};
 
 pub use dispersion::{Dispersion, Distribution, Target};
 pub use metric::Metric;
-pub use output::Shard;
+pub use output::{Manifest, ManifestState, Shard};
 pub use record::{RunRecord, RunStatus};
 pub use retain::{JsonRetainer, McapRetainer, Retainer};
 pub use spec::{Campaign, CampaignSpec, BUILTIN_SPECS, DEFAULT_SPEC_TOML};
 pub use summary::Summary;
+
+/// Run (or resume, or extend) a campaign into `out` and write its report: the execution
+/// ([`runner::execute`]) and, right after, `report.html` ([`report::write_report`]).
+pub fn run_campaign(
+    campaign: &Campaign,
+    out: &std::path::Path,
+    opts: &runner::RunOptions,
+    progress: &mut dyn runner::Progress,
+    retainer: &dyn Retainer,
+) -> Result<runner::Outcome, CampaignError> {
+    let outcome = runner::execute(campaign, out, opts, progress, retainer)?;
+    report::write_report(
+        out,
+        &campaign.spec,
+        &outcome.summary,
+        &outcome.records,
+        None,
+    )?;
+    Ok(outcome)
+}
+
+/// Merge shard directories of one campaign into `out` and write its report: the merge
+/// ([`merge::combine`]) and, right after, `report.html` ([`report::write_report`]).
+pub fn merge_shards(
+    dirs: &[std::path::PathBuf],
+    out: &std::path::Path,
+    retainer: &dyn Retainer,
+) -> Result<Summary, CampaignError> {
+    let merged = merge::combine(dirs, out, retainer)?;
+    report::write_report(
+        out,
+        &merged.manifest.spec,
+        &merged.summary,
+        &merged.records,
+        None,
+    )?;
+    Ok(merged.summary)
+}
 
 use flightbench_core::config::ConfigError;
 use flightbench_core::sim::scenario::ScenarioError;
 
 /// A campaign problem. [`CampaignError::is_usage`] separates bad input (exit 2) from failures.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CampaignError {
     #[error(transparent)]
     Config(#[from] ConfigError),
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("{path}: {message}")]
-    Io { path: String, message: String },
+    /// Reading or writing `path` failed; `doing` says what was attempted when the error
+    /// alone would not (`cannot lock`, `cannot copy SRC`).
+    #[error("{path}: {}{source}", doing.as_deref().map(|d| format!("{d}: ")).unwrap_or_default())]
+    Io {
+        path: String,
+        doing: Option<String>,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file could not be written under the output rule (a refusal is bad input).
+    #[error(transparent)]
+    Output(#[from] flightbench_io::OutputError),
+    /// A retained run's telemetry could not be written to `path`.
+    #[error("{path}: {source}")]
+    Telemetry {
+        path: String,
+        #[source]
+        source: Box<flightbench_telemetry::TelemetryError>,
+    },
+    /// A value could not be encoded as JSON for `path`.
+    #[error("{path}: cannot encode: {source}")]
+    Encode {
+        path: String,
+        #[source]
+        source: serde_json::Error,
+    },
     #[error("{path}: line {line}: {message}")]
     Corrupt {
         path: String,
@@ -105,21 +166,46 @@ pub enum CampaignError {
 }
 
 /// An I/O failure on `path`, as every campaign module reports it.
-pub(crate) fn io_err(path: &std::path::Path, e: impl std::fmt::Display) -> CampaignError {
+pub(crate) fn io_err(path: &std::path::Path, source: std::io::Error) -> CampaignError {
     CampaignError::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
+        doing: None,
+        source,
+    }
+}
+
+/// An I/O failure on `path` while `doing` something the error alone does not say.
+pub(crate) fn io_err_doing(
+    path: &std::path::Path,
+    doing: impl Into<String>,
+    source: std::io::Error,
+) -> CampaignError {
+    CampaignError::Io {
+        path: path.display().to_string(),
+        doing: Some(doing.into()),
+        source,
+    }
+}
+
+/// A JSON encoding failure for `path`.
+pub(crate) fn encode_err(path: &std::path::Path, source: serde_json::Error) -> CampaignError {
+    CampaignError::Encode {
+        path: path.display().to_string(),
+        source,
     }
 }
 
 impl CampaignError {
     /// Bad input (spec, arguments, mismatched directories): exit code 2.
     pub fn is_usage(&self) -> bool {
-        !matches!(
-            self,
+        match self {
+            CampaignError::Output(e) => e.is_refusal(),
             CampaignError::Io { .. }
-                | CampaignError::NotReproducible { .. }
-                | CampaignError::Interrupted { .. }
-        )
+            | CampaignError::Encode { .. }
+            | CampaignError::Telemetry { .. }
+            | CampaignError::NotReproducible { .. }
+            | CampaignError::Interrupted { .. } => false,
+            _ => true,
+        }
     }
 }

@@ -49,16 +49,15 @@ pub fn run(a: &SearchArgs) -> anyhow::Result<i32> {
         eprintln!("warning: {w}");
     }
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("search-out"));
-    let opts = SearchOptions {
-        objective: a.objective.clone(),
-        budget: a.budget,
-        seeds: a.seeds,
-        threads: a.threads,
-        rng_seed: a.rng_seed,
-        bounds,
-        // SIGINT/SIGTERM stop at the next evaluation (a second one forces the exit).
-        interrupt: Interrupt::install().ok(),
-    };
+    let mut opts = SearchOptions::default();
+    opts.objective = a.objective.clone();
+    opts.budget = a.budget;
+    opts.seeds = a.seeds;
+    opts.threads = a.threads;
+    opts.rng_seed = a.rng_seed;
+    opts.bounds = bounds;
+    // SIGINT/SIGTERM stop at the next evaluation (a second one forces the exit).
+    opts.interrupt = Interrupt::install().ok();
     let o = match search(&a.input, &out, &opts) {
         Ok(o) => o,
         // Stopped at a safe point: the conventional code of the signal.

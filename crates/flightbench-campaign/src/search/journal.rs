@@ -78,7 +78,7 @@ impl EvalJournal {
 
     /// Append one line (one write call) and sync it to stable storage.
     pub fn append(&self, line: &Line) -> Result<(), CampaignError> {
-        let mut text = serde_json::to_string(line).map_err(|e| io_err(&self.path, e))?;
+        let mut text = serde_json::to_string(line).map_err(|e| crate::encode_err(&self.path, e))?;
         text.push('\n');
         let mut f = self.file.lock().unwrap_or_else(|e| e.into_inner());
         f.write_all(text.as_bytes())

@@ -22,7 +22,6 @@
 pub mod journal;
 pub mod objective;
 pub mod optimise;
-pub mod page;
 pub mod space;
 
 use self::journal::{EvalJournal, Line};
@@ -34,11 +33,11 @@ use self::optimise::{
 use self::space::{BoundOverride, Distance, Space};
 use super::directory::CampaignDir;
 use super::lock::DirLock;
-use super::output::{self, write_atomic, Shard};
+use super::output::{self, write_owned, Shard};
 use super::record::{run_one, run_values, RunRecord};
 use super::retain::{McapRun, RetainedRun};
-use super::runner::{cap_threads, run_campaign, NoProgress, RunOptions};
-use super::{io_err, Campaign, CampaignError, JsonRetainer, Target};
+use super::runner::{cap_threads, NoProgress, RunOptions};
+use super::{io_err, run_campaign, Campaign, CampaignError, JsonRetainer, Target};
 use flightbench_io::signals::Interrupt;
 use serde::Serialize;
 use std::collections::HashMap;
@@ -59,8 +58,10 @@ pub const PAGE: &str = "report.html";
 /// Where a spec's campaign is flown, inside the search directory.
 pub const CAMPAIGN_SUBDIR: &str = "campaign";
 
-/// How to search.
+/// How to search. Built from [`SearchOptions::default`] with the setters below, or by
+/// assigning its fields.
 #[derive(Debug, Clone, Default)]
+#[non_exhaustive]
 pub struct SearchOptions {
     /// `--objective` (default: the margin).
     pub objective: Option<String>,
@@ -77,6 +78,26 @@ pub struct SearchOptions {
     /// SIGINT/SIGTERM: no new evaluation starts once it is raised (those in flight finish
     /// and are journalled), and the search ends with [`CampaignError::Interrupted`].
     pub interrupt: Option<Interrupt>,
+}
+
+impl SearchOptions {
+    /// Evaluations per arm.
+    pub fn budget(mut self, n: u64) -> Self {
+        self.budget = Some(n);
+        self
+    }
+
+    /// Seeds K.
+    pub fn seeds(mut self, k: usize) -> Self {
+        self.seeds = Some(k);
+        self
+    }
+
+    /// Worker threads.
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = Some(n);
+        self
+    }
 }
 
 /// Seeds when `--seeds` is not given.
@@ -160,7 +181,7 @@ pub struct EvalInfo {
     pub b: u64,
     pub parameters: serde_json::Map<String, serde_json::Value>,
     pub badness: Option<f64>,
-    pub status: String,
+    pub status: crate::record::StatusKind,
     pub passed: bool,
 }
 
@@ -185,7 +206,7 @@ pub struct Best {
     pub campaign_index: Option<u64>,
     pub parameters: serde_json::Map<String, serde_json::Value>,
     pub badness: f64,
-    pub status: String,
+    pub status: crate::record::StatusKind,
     pub reason: String,
     pub passed: bool,
     pub failed_criteria: Vec<String>,
@@ -362,13 +383,8 @@ fn whole(d: CampaignDir) -> Result<CampaignDir, CampaignError> {
     Ok(d)
 }
 
-/// Search for the worst case of the campaign `input` into `out`.
-pub fn search(
-    input: &str,
-    out: &Path,
-    opts: &SearchOptions,
-) -> Result<SearchOutcome, CampaignError> {
-    let start = std::time::Instant::now();
+/// The options that can be refused before anything is read; returns the seed count.
+fn check_options(opts: &SearchOptions) -> Result<usize, CampaignError> {
     if opts.budget == Some(0) {
         return Err(usage("--budget must be >= 1 evaluation".into()));
     }
@@ -379,6 +395,93 @@ pub fn search(
     if seeds == 0 {
         return Err(usage("--seeds must be >= 1".into()));
     }
+    Ok(seeds)
+}
+
+/// The settings of a search of campaign `c` (what a directory's search must match to go on).
+fn settings_for(
+    c: &Campaign,
+    opts: &SearchOptions,
+    seeds: usize,
+    objective: &str,
+) -> Result<Settings, CampaignError> {
+    let space = Space::of(c, &opts.bounds)?;
+    let bounds = space
+        .free
+        .iter()
+        .map(|&i| {
+            let d = &space.dims[i];
+            let axis = serde_json::to_value(&d.axis)
+                .map_err(|e| crate::encode_err(Path::new(SETTINGS), e))?;
+            Ok((d.target, axis))
+        })
+        .collect::<Result<_, CampaignError>>()?;
+    Ok(Settings {
+        format: 1,
+        campaign_name: c.spec.name.clone(),
+        campaign_hash: c.hash.clone(),
+        campaign_runs: c.spec.runs,
+        objective: objective.to_string(),
+        budget: opts.budget.unwrap_or(c.spec.runs),
+        seeds,
+        rng_seed: opts.rng_seed.unwrap_or(c.spec.seed),
+        population: population_size(space.len(), seeds),
+        bounds,
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_revision: output::git_revision(),
+    })
+}
+
+/// The worst case: its scenario, and its telemetry flown again and checked bit for bit.
+fn write_worst_case(
+    out: &Path,
+    cdir: &CampaignDir,
+    result: &SearchResult,
+    oracle: &CampaignOracle<'_>,
+) -> Result<(), CampaignError> {
+    let campaign = &cdir.campaign;
+    let records = oracle.lock_records().clone();
+    let best_record = match (result.best.key, result.best.campaign_index) {
+        (Some(k), _) => records.get(&k).cloned(),
+        (None, Some(i)) => cdir.records.iter().find(|r| r.index == i).cloned(),
+        _ => None,
+    }
+    .ok_or_else(|| usage("the search found no evaluation with a badness".into()))?;
+    let scenario = super::record::scenario_of(campaign, &best_record.values)
+        .map_err(|reason| usage(format!("the worst case has no scenario: {reason}")))?;
+    write_owned(&out.join(WORST_SCENARIO), scenario.resolved_toml.as_bytes())?;
+    let mut mcap = McapRun::create(
+        &out.join(WORST_MCAP),
+        flightbench_io::output::Target::Owned,
+        campaign,
+        &scenario,
+        &best_record.values,
+    )?;
+    let (again, flown) = run_values(
+        campaign,
+        best_record.index,
+        best_record.values.clone(),
+        &mut [mcap.sink()],
+    );
+    if again.metrics != best_record.metrics || again.status != best_record.status {
+        return Err(CampaignError::NotReproducible {
+            index: best_record.index,
+        });
+    }
+    if let Some(res) = flown {
+        mcap.finish_run(&res)?;
+    }
+    Ok(())
+}
+
+/// Search for the worst case of the campaign `input` into `out`.
+pub fn search(
+    input: &str,
+    out: &Path,
+    opts: &SearchOptions,
+) -> Result<SearchOutcome, CampaignError> {
+    let start = std::time::Instant::now();
+    let seeds = check_options(opts)?;
     let objective = Objective::parse(opts.objective.as_deref()).map_err(usage)?;
     let (threads, _) = cap_threads(opts.threads);
     // Everything that can be checked from the spec is checked before anything is flown.
@@ -392,32 +495,8 @@ pub fn search(
         }
         Ok(())
     };
-    let rng_seed = opts.rng_seed;
     let text = objective.text();
-    let settings_of = |c: &Campaign| -> Result<Settings, CampaignError> {
-        let space = Space::of(c, &opts.bounds)?;
-        Ok(Settings {
-            format: 1,
-            campaign_name: c.spec.name.clone(),
-            campaign_hash: c.hash.clone(),
-            campaign_runs: c.spec.runs,
-            objective: text.clone(),
-            budget: opts.budget.unwrap_or(c.spec.runs),
-            seeds,
-            rng_seed: rng_seed.unwrap_or(c.spec.seed),
-            population: population_size(space.len(), seeds),
-            bounds: space
-                .free
-                .iter()
-                .map(|&i| {
-                    let d = &space.dims[i];
-                    (d.target, serde_json::to_value(&d.axis).unwrap_or_default())
-                })
-                .collect(),
-            crate_version: env!("CARGO_PKG_VERSION").to_string(),
-            git_revision: output::git_revision(),
-        })
-    };
+    let settings_of = |c: &Campaign| settings_for(c, opts, seeds, &text);
     // The directory must hold nothing or this search before a spec's campaign is flown.
     let ready = |c: &Campaign| check_settings(out, &settings_of(c)?);
     let (cdir, mut lock) = open_input(input, out, threads, opts, check, ready)?;
@@ -456,7 +535,13 @@ pub fn search(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| io_err(out, e))?;
+        .map_err(|e| {
+            crate::io_err_doing(
+                out,
+                "cannot start the search threads",
+                std::io::Error::other(e),
+            )
+        })?;
     let arm_settings = ArmSettings {
         dim: space.len(),
         budget,
@@ -477,39 +562,12 @@ pub fn search(
         &monte_carlo,
         &oracle,
     )?;
-    // The worst case: its scenario, and its telemetry flown again and checked bit for bit.
-    let records = oracle.lock_records().clone();
-    let best_record = match (result.best.key, result.best.campaign_index) {
-        (Some(k), _) => records.get(&k).cloned(),
-        (None, Some(i)) => cdir.records.iter().find(|r| r.index == i).cloned(),
-        _ => None,
-    }
-    .ok_or_else(|| usage("the search found no evaluation with a badness".into()))?;
-    let scenario = super::record::scenario_of(campaign, &best_record.values)
-        .map_err(|reason| usage(format!("the worst case has no scenario: {reason}")))?;
-    write_atomic(&out.join(WORST_SCENARIO), scenario.resolved_toml.as_bytes())?;
-    let mut mcap = McapRun::create(
-        &out.join(WORST_MCAP),
-        campaign,
-        &scenario,
-        &best_record.values,
-    )?;
-    let (again, flown) = run_values(
-        campaign,
-        best_record.index,
-        best_record.values.clone(),
-        &mut [mcap.sink()],
-    );
-    if again.metrics != best_record.metrics || again.status != best_record.status {
-        return Err(CampaignError::NotReproducible {
-            index: best_record.index,
-        });
-    }
-    if let Some(res) = flown {
-        mcap.finish_run(&res)?;
-    }
+    write_worst_case(out, &cdir, &result, &oracle)?;
     write_json(&out.join(RESULT), &result)?;
-    write_atomic(&out.join(PAGE), page::render(&result).as_bytes())?;
+    write_owned(
+        &out.join(PAGE),
+        crate::report::search_page::render(&result).as_bytes(),
+    )?;
     drop(lock);
     Ok(SearchOutcome {
         dir: out.to_path_buf(),
@@ -641,8 +699,60 @@ fn rerun_command(campaign: &Campaign) -> String {
 }
 
 fn write_json(path: &Path, v: &impl Serialize) -> Result<(), CampaignError> {
-    let text = serde_json::to_string_pretty(v).map_err(|e| io_err(path, e))?;
-    write_atomic(path, format!("{text}\n").as_bytes())
+    let text = serde_json::to_string_pretty(v).map_err(|e| crate::encode_err(path, e))?;
+    write_owned(path, format!("{text}\n").as_bytes())
+}
+
+/// The evaluations flown by the search (a campaign run of the Monte Carlo arm is not).
+fn evaluation_infos(records: &HashMap<EvalKey, RunRecord>, arms: &[&[Eval]]) -> Vec<EvalInfo> {
+    let mut evaluations = Vec::new();
+    for e in arms.iter().flat_map(|a| a.iter()) {
+        let Some(r) = records.get(&e.key) else {
+            continue; // a campaign run (Monte Carlo arm within the campaign): not flown here
+        };
+        evaluations.push(EvalInfo {
+            arm: e.key.arm,
+            phase: e.key.phase,
+            a: e.key.a,
+            b: e.key.b,
+            parameters: params(&r.values),
+            badness: e.badness,
+            status: r.status.kind(),
+            passed: r.passed,
+        });
+    }
+    evaluations
+}
+
+/// The three curves: each arm's running worst badness against its evaluations.
+fn arm_infos(seeded: &[Eval], unseeded: &[Eval], monte_carlo: &[Eval]) -> Vec<ArmInfo> {
+    let arm = |arm: Arm, label: &str, evals: &[Eval]| {
+        let conv = running_max(evals.iter().map(|e| e.badness));
+        ArmInfo {
+            arm,
+            label: label.to_string(),
+            evaluations: evals.len(),
+            best: conv.last().copied().flatten(),
+            convergence: conv,
+        }
+    };
+    vec![
+        arm(
+            Arm::Seeded,
+            "search seeded from the campaign's worst runs",
+            seeded,
+        ),
+        arm(
+            Arm::Unseeded,
+            "the same optimiser from random starts",
+            unseeded,
+        ),
+        arm(
+            Arm::MonteCarlo,
+            "plain Monte Carlo (campaign draws in index order)",
+            monte_carlo,
+        ),
+    ]
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -672,49 +782,8 @@ fn assemble(
             parameters: params(&cdir.records[i].values),
         })
         .collect();
-    let mut evaluations = Vec::new();
-    for e in seeded.iter().chain(unseeded).chain(monte_carlo) {
-        let Some(r) = records.get(&e.key) else {
-            continue; // a campaign run (Monte Carlo arm within the campaign): not flown here
-        };
-        evaluations.push(EvalInfo {
-            arm: e.key.arm,
-            phase: e.key.phase,
-            a: e.key.a,
-            b: e.key.b,
-            parameters: params(&r.values),
-            badness: e.badness,
-            status: r.status.word().to_string(),
-            passed: r.passed,
-        });
-    }
-    let arm = |arm: Arm, label: &str, evals: &[Eval]| {
-        let conv = running_max(evals.iter().map(|e| e.badness));
-        ArmInfo {
-            arm,
-            label: label.to_string(),
-            evaluations: evals.len(),
-            best: conv.last().copied().flatten(),
-            convergence: conv,
-        }
-    };
-    let arms = vec![
-        arm(
-            Arm::Seeded,
-            "search seeded from the campaign's worst runs",
-            seeded,
-        ),
-        arm(
-            Arm::Unseeded,
-            "the same optimiser from random starts",
-            unseeded,
-        ),
-        arm(
-            Arm::MonteCarlo,
-            "plain Monte Carlo (campaign draws in index order)",
-            monte_carlo,
-        ),
-    ];
+    let evaluations = evaluation_infos(&records, &[seeded, unseeded, monte_carlo]);
+    let arms = arm_infos(seeded, unseeded, monte_carlo);
     let found = seeded
         .iter()
         .filter(|e| e.badness.is_some())
@@ -769,7 +838,7 @@ fn assemble(
             campaign_index,
             parameters: params(&record.values),
             badness,
-            status: record.status.word().into(),
+            status: record.status.kind(),
             reason: record.status.reason(),
             passed: record.passed,
             failed_criteria: record.failed_criteria.clone(),

@@ -5,19 +5,19 @@
 //! A summary is a pure function of the run records sorted by index and the spec, so one
 //! campaign run on one thread, on many, or as merged shards gives the same bytes.
 
-use super::metric::{Better, Metric};
-use super::record::{RunRecord, RunStatus};
-use super::sensitivity::Influence;
-use super::spec::{CampaignSpec, Retention};
-use super::stats::{demonstrated_pass_rate, runs_needed, Describe};
-use super::taxonomy::Taxonomy;
+use crate::metric::{Better, Metric};
+use crate::record::{RunRecord, RunStatus};
+use crate::sensitivity::Influence;
+use crate::spec::{CampaignSpec, Retention};
+use crate::stats::{demonstrated_pass_rate, runs_needed, Describe};
+use crate::taxonomy::Taxonomy;
 use flightbench_core::model::airframe::{ACTUATOR_NAMES, N_ACT};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// Order runs worst first by `metric`: runs that did not complete first (by index), then by the
 /// metric in its worse direction ("never" is worst), ties by index.
-pub fn rank_worst(records: &[RunRecord], metric: &Metric) -> Vec<u64> {
+pub(crate) fn rank_worst(records: &[RunRecord], metric: &Metric) -> Vec<u64> {
     let mut v: Vec<(bool, f64, u64)> = records
         .iter()
         .map(|r| {
@@ -61,7 +61,7 @@ pub fn worst_flown(records: &[RunRecord], spec: &CampaignSpec) -> Vec<u64> {
 }
 
 /// The indices whose full record the retention policy keeps (sorted).
-pub fn select_retained(records: &[RunRecord], retention: &Retention) -> Vec<u64> {
+pub(crate) fn select_retained(records: &[RunRecord], retention: &Retention) -> Vec<u64> {
     let mut v: Vec<u64> = match retention {
         Retention::All => records.iter().map(|r| r.index).collect(),
         Retention::Failed => records
@@ -141,7 +141,7 @@ pub struct SaturationSummary {
 pub struct WorstRun {
     pub index: u64,
     pub value: Option<f64>,
-    pub status: String,
+    pub status: crate::record::StatusKind,
     pub passed: bool,
     pub reason: String,
     pub failed_criteria: Vec<String>,
@@ -157,7 +157,7 @@ pub struct WorstFlown {
     /// The ranking metric's value.
     pub metric: String,
     pub value: Option<f64>,
-    pub status: String,
+    pub status: crate::record::StatusKind,
     pub passed: bool,
     pub reason: String,
     /// Its full record is kept in `mcap/` (`run-NNNNNN.*`).
@@ -200,8 +200,105 @@ pub struct Summary {
     /// Why runs failed: diverged by reason, criteria missed by criterion, invalid draws.
     pub taxonomy: Taxonomy,
     /// Every dispersed parameter by its influence on failure and the key metrics, most
-    /// influential first ([`super::sensitivity`]).
+    /// influential first ([`crate::sensitivity`]).
     pub sensitivity: Vec<Influence>,
+}
+
+/// Statistics of every metric over the completed runs.
+fn metric_statistics(ok: &[&RunRecord]) -> BTreeMap<String, Describe> {
+    Metric::all()
+        .into_iter()
+        .map(|m| {
+            let vals: Vec<Option<f64>> = ok.iter().map(|r| r.metric(&m)).collect();
+            (m.name(), Describe::of(&vals))
+        })
+        .collect()
+}
+
+/// Saturation statistics per actuator over the completed runs.
+fn saturation_statistics(ok: &[&RunRecord]) -> BTreeMap<String, SaturationSummary> {
+    let mut saturation = BTreeMap::new();
+    for (a, name) in ACTUATOR_NAMES.iter().enumerate().take(N_ACT) {
+        let get = |f: fn(&flightbench_core::metrics::ActuatorSaturation) -> f64| -> Vec<f64> {
+            ok.iter()
+                .filter_map(|r| r.metrics.as_ref())
+                .filter_map(|m| m.actuators.entries().get(a).map(|(_, s)| f(s)))
+                .collect()
+        };
+        let mag = get(|s| s.mag_sat_fraction);
+        let rate = get(|s| s.rate_sat_fraction);
+        let longest: Vec<Option<f64>> = get(|s| s.longest_sat_s).into_iter().map(Some).collect();
+        let episodes = get(|s| s.sat_episodes as f64);
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        let d = Describe::of(&longest);
+        saturation.insert(
+            (*name).to_string(),
+            SaturationSummary {
+                runs_at_magnitude_limit: mag.iter().filter(|x| **x > 0.0).count(),
+                runs_at_rate_limit: rate.iter().filter(|x| **x > 0.0).count(),
+                mean_mag_sat_fraction: mean(&mag),
+                mean_rate_sat_fraction: mean(&rate),
+                p95_longest_sat_s: d.p95,
+                max_longest_sat_s: d.max,
+                max_sat_episodes: episodes.iter().fold(0.0f64, |a, b| a.max(*b)) as u64,
+            },
+        );
+    }
+    saturation
+}
+
+/// The worst runs by the spec's worst metric, with their rerun commands.
+fn worst_runs(spec: &CampaignSpec, spec_source: &str, records: &[RunRecord]) -> Vec<WorstRun> {
+    let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
+    rank_worst(records, &spec.worst.metric)
+        .into_iter()
+        .take(spec.worst.count)
+        .filter_map(|i| by_index.get(&i).copied())
+        .map(|r| WorstRun {
+            index: r.index,
+            value: r.metric(&spec.worst.metric),
+            status: r.status.kind(),
+            passed: r.passed,
+            reason: r.status.reason(),
+            failed_criteria: r.failed_criteria.clone(),
+            rerun: rerun_command(spec_source, r.index),
+            values: named_values(r),
+        })
+        .collect()
+}
+
+/// The worst runs that flew, by the retention metric (the runs retained in `mcap/`).
+fn worst_flown_runs(spec: &CampaignSpec, records: &[RunRecord]) -> Vec<WorstFlown> {
+    let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
+    let (wf_metric, retained) = match spec.retention {
+        Retention::WorstK { metric, .. } => (metric, true),
+        Retention::None => (spec.worst.metric, false),
+        _ => (spec.worst.metric, true),
+    };
+    worst_flown(records, spec)
+        .into_iter()
+        .filter_map(|i| by_index.get(&i).copied())
+        .map(|r| WorstFlown {
+            index: r.index,
+            metric: wf_metric.name(),
+            value: r.metric(&wf_metric),
+            status: r.status.kind(),
+            passed: r.passed,
+            reason: if r.status.reason().is_empty() {
+                r.failed_criteria.join("; ")
+            } else {
+                r.status.reason()
+            },
+            retained,
+            values: named_values(r),
+        })
+        .collect()
 }
 
 impl Summary {
@@ -223,45 +320,8 @@ impl Summary {
             .iter()
             .filter(|r| r.status == RunStatus::Completed)
             .collect();
-        let mut metrics = BTreeMap::new();
-        for m in Metric::all() {
-            let vals: Vec<Option<f64>> = ok.iter().map(|r| r.metric(&m)).collect();
-            metrics.insert(m.name(), Describe::of(&vals));
-        }
-        let mut saturation = BTreeMap::new();
-        for (a, name) in ACTUATOR_NAMES.iter().enumerate().take(N_ACT) {
-            let get = |f: fn(&flightbench_core::metrics::ActuatorSaturation) -> f64| -> Vec<f64> {
-                ok.iter()
-                    .filter_map(|r| r.metrics.as_ref())
-                    .filter_map(|m| m.actuators.entries().get(a).map(|(_, s)| f(s)))
-                    .collect()
-            };
-            let mag = get(|s| s.mag_sat_fraction);
-            let rate = get(|s| s.rate_sat_fraction);
-            let longest: Vec<Option<f64>> =
-                get(|s| s.longest_sat_s).into_iter().map(Some).collect();
-            let episodes = get(|s| s.sat_episodes as f64);
-            let mean = |v: &[f64]| {
-                if v.is_empty() {
-                    0.0
-                } else {
-                    v.iter().sum::<f64>() / v.len() as f64
-                }
-            };
-            let d = Describe::of(&longest);
-            saturation.insert(
-                (*name).to_string(),
-                SaturationSummary {
-                    runs_at_magnitude_limit: mag.iter().filter(|x| **x > 0.0).count(),
-                    runs_at_rate_limit: rate.iter().filter(|x| **x > 0.0).count(),
-                    mean_mag_sat_fraction: mean(&mag),
-                    mean_rate_sat_fraction: mean(&rate),
-                    p95_longest_sat_s: d.p95,
-                    max_longest_sat_s: d.max,
-                    max_sat_episodes: episodes.iter().fold(0.0f64, |a, b| a.max(*b)) as u64,
-                },
-            );
-        }
+        let metrics = metric_statistics(&ok);
+        let saturation = saturation_statistics(&ok);
         let criteria = spec
             .pass
             .iter()
@@ -276,45 +336,8 @@ impl Summary {
                 }
             })
             .collect();
-        let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
-        let worst = rank_worst(records, &spec.worst.metric)
-            .into_iter()
-            .take(spec.worst.count)
-            .filter_map(|i| by_index.get(&i).copied())
-            .map(|r| WorstRun {
-                index: r.index,
-                value: r.metric(&spec.worst.metric),
-                status: r.status.word().to_string(),
-                passed: r.passed,
-                reason: r.status.reason(),
-                failed_criteria: r.failed_criteria.clone(),
-                rerun: rerun_command(spec_source, r.index),
-                values: named_values(r),
-            })
-            .collect();
-        let (wf_metric, retained) = match spec.retention {
-            Retention::WorstK { metric, .. } => (metric, true),
-            Retention::None => (spec.worst.metric, false),
-            _ => (spec.worst.metric, true),
-        };
-        let worst_flown = worst_flown(records, spec)
-            .into_iter()
-            .filter_map(|i| by_index.get(&i).copied())
-            .map(|r| WorstFlown {
-                index: r.index,
-                metric: wf_metric.name(),
-                value: r.metric(&wf_metric),
-                status: r.status.word().to_string(),
-                passed: r.passed,
-                reason: if r.status.reason().is_empty() {
-                    r.failed_criteria.join("; ")
-                } else {
-                    r.status.reason()
-                },
-                retained,
-                values: named_values(r),
-            })
-            .collect();
+        let worst = worst_runs(spec, spec_source, records);
+        let worst_flown = worst_flown_runs(spec, records);
         let criteria_text: Vec<String> = spec.pass.iter().map(|c| c.to_string()).collect();
         let targets: Vec<String> = spec.dispersions.iter().map(|d| d.target.path()).collect();
         let mut crit_text: Vec<String> = spec.pass.iter().map(|c| c.to_string()).collect();
@@ -347,12 +370,12 @@ impl Summary {
             worst,
             worst_flown,
             taxonomy: Taxonomy::of(records, &criteria_text),
-            sensitivity: super::sensitivity::rank(&targets, &spec.report.metrics, records),
+            sensitivity: crate::sensitivity::rank(&targets, &spec.report.metrics, records),
         }
     }
 
     pub fn to_json(&self) -> String {
-        super::output::pretty_json(self)
+        crate::output::pretty_json(self)
     }
 }
 
@@ -362,6 +385,6 @@ fn named_values(r: &RunRecord) -> Vec<(String, f64)> {
 }
 
 /// The command that reproduces run `index`.
-pub fn rerun_command(spec_source: &str, index: u64) -> String {
+pub(crate) fn rerun_command(spec_source: &str, index: u64) -> String {
     format!("flightbench campaign rerun {spec_source} --index {index}")
 }

@@ -15,9 +15,9 @@
 //! list is sorted by that value, largest first (ties by spec order). Within a measure all
 //! parameters share the same runs, so ordering by the statistic is ordering by its p-value.
 
-use super::metric::Metric;
-use super::record::{RunRecord, RunStatus};
-use super::stats::{auc, kolmogorov_smirnov, spearman};
+use crate::metric::Metric;
+use crate::record::{RunRecord, RunStatus};
+use crate::stats::{auc, kolmogorov_smirnov, spearman};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -52,7 +52,7 @@ pub struct Influence {
 
 /// The metric's value oriented for ranking: a run that did not complete, or a value "never",
 /// is the worst value.
-pub fn worst_oriented(r: &RunRecord, m: &Metric) -> f64 {
+pub(crate) fn worst_oriented(r: &RunRecord, m: &Metric) -> f64 {
     let worst = m.worse_sign() * f64::INFINITY;
     if r.status != RunStatus::Completed {
         return worst;
@@ -122,7 +122,7 @@ pub fn rank(targets: &[String], metrics: &[Metric], records: &[RunRecord]) -> Ve
 
 /// The failure rate of the runs that flew, in `bins` equal bins of a parameter's range:
 /// `(bin low, bin high, runs, failed)` — the failure region the report shades.
-pub fn failure_by_bin(
+pub(crate) fn failure_by_bin(
     records: &[RunRecord],
     k: usize,
     bins: usize,

@@ -6,9 +6,9 @@
 //! `flightbench campaign show-default`) is the nightly campaign over Herbst case 1
 //! (MODEL.md §8.2).
 
-use super::dispersion::{Correlation, Dispersion, Sampler, Target};
-use super::metric::{Better, Metric};
-use super::CampaignError;
+use crate::dispersion::{Correlation, Dispersion, Sampler, Target};
+use crate::metric::{Better, Metric};
+use crate::CampaignError;
 use flightbench_core::config::{ConfigError, Validator};
 use flightbench_core::sim::scenario::Scenario;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -410,6 +410,22 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
     if let Some(b) = s.max_sim_time_s {
         v.positive("max_sim_time_s", b)?;
     }
+    check_ranking(&v, s)?;
+    check_verdict(&v, &s.verdict)?;
+    check_dispersions(&v, s, base)?;
+    check_correlations(&v, s)?;
+    Sampler::new(&s.dispersions, &s.correlations).ok_or_else(|| {
+        v.error(
+            "correlations",
+            "matrix",
+            "a correlation matrix is not positive definite",
+        )
+        .into()
+    })
+}
+
+/// The worst-run ranking, the retention metric and the report's metrics.
+fn check_ranking(v: &Validator<'_>, s: &CampaignSpec) -> Result<(), CampaignError> {
     if s.worst.count == 0 {
         return Err(v.error("worst.count", s.worst.count, "must be >= 1").into());
     }
@@ -436,7 +452,11 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
             .error("report.metrics", "[]", "needs at least one metric")
             .into());
     }
-    let vd = &s.verdict;
+    Ok(())
+}
+
+/// The verdict thresholds: metrics with a better direction, shares and probabilities in range.
+fn check_verdict(v: &Validator<'_>, vd: &VerdictSpec) -> Result<(), CampaignError> {
     for m in &vd.metrics {
         if m.better() == Better::Neither {
             return Err(v
@@ -467,7 +487,15 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
             return Err(v.error(f, x, "must lie in (0, 1)").into());
         }
     }
-    // Dispersions: valid parameters, no target twice, each applies to the base scenario.
+    Ok(())
+}
+
+/// Dispersions: valid parameters, no target twice, each applies to the base scenario.
+fn check_dispersions(
+    v: &Validator<'_>,
+    s: &CampaignSpec,
+    base: &Scenario,
+) -> Result<(), CampaignError> {
     for (i, d) in s.dispersions.iter().enumerate() {
         let field = format!("dispersions[{i}]");
         if let Err((f, val, reason)) = d.dist.validate() {
@@ -505,6 +533,12 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
                 .into());
         }
     }
+    Ok(())
+}
+
+/// Correlation groups: dispersed targets, each in one group, a symmetric unit-diagonal matrix
+/// of the group's size with entries in [-1, 1].
+fn check_correlations(v: &Validator<'_>, s: &CampaignSpec) -> Result<(), CampaignError> {
     let mut grouped: Vec<Target> = Vec::new();
     for (g, c) in s.correlations.iter().enumerate() {
         let field = format!("correlations[{g}]");
@@ -554,14 +588,7 @@ fn validate(file: &str, s: &CampaignSpec, base: &Scenario) -> Result<Sampler, Ca
             }
         }
     }
-    Sampler::new(&s.dispersions, &s.correlations).ok_or_else(|| {
-        v.error(
-            "correlations",
-            "matrix",
-            "a correlation matrix is not positive definite",
-        )
-        .into()
-    })
+    Ok(())
 }
 
 impl Campaign {

@@ -9,13 +9,13 @@
 //! The file's content names the holder (PID, host, command, start time) for the error message
 //! of a second writer, which is refused at once instead of waiting.
 
-use super::{io_err, CampaignError};
+use crate::{io_err, CampaignError};
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 /// The lock file of a campaign directory.
-pub const LOCK: &str = ".lock";
+pub use flightbench_io::campaign_files::LOCK;
 
 /// A held lock; released when dropped (or when the process ends, however it ends).
 #[derive(Debug)]
@@ -83,7 +83,7 @@ fn refused(
             dir: dir.display().to_string(),
             holder: holder(file),
         }),
-        Err(TryLockError::Error(e)) => Err(io_err(path, format!("cannot lock: {e}"))),
+        Err(TryLockError::Error(e)) => Err(crate::io_err_doing(path, "cannot lock", e)),
     }
 }
 

@@ -8,32 +8,53 @@
 //! The chart's container carries `data-series` (the number of curves); the page's script
 //! writes `data-rendered="1"` on `body` once ECharts has drawn it.
 
-use super::SearchResult;
-use crate::plot::{escape_html as esc, json_for_script, script_element};
+use crate::plot::{escape_html as esc, json_for_script};
+use crate::search::SearchResult;
 use std::fmt::Write;
 
+/// A number of the page: the one formatter of the bench, five decimals, `–` when missing.
 fn num(v: Option<f64>) -> String {
-    match v {
-        None => "–".into(),
-        Some(x) if x != 0.0 && (x.abs() >= 1e5 || x.abs() < 1e-3) => format!("{x:.4e}"),
-        Some(x) => format!("{x:.5}"),
-    }
+    flightbench_core::format::optional(v, 5, "–")
 }
+
+/// The page's own style (beside the skeleton's head).
+const STYLE: &str =
+    "body{font-family:sans-serif;margin:1.5em;max-width:70em}table{border-collapse:\
+collapse}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}th{background:\
+#eee}td.l,th.l{text-align:left}code{background:#f4f4f4;padding:1px 3px}\
+#convergence{width:100%;height:420px}";
 
 /// The page for a search result.
 pub fn render(r: &SearchResult) -> String {
     let mut h = String::new();
     let title = format!("Worst-case search: campaign `{}`", r.campaign.name);
-    let _ = write!(
-        h,
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\
-         <style>body{{font-family:sans-serif;margin:1.5em;max-width:70em}}table{{border-collapse:\
-         collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;text-align:right}}th{{background:\
-         #eee}}td.l,th.l{{text-align:left}}code{{background:#f4f4f4;padding:1px 3px}}\
-         #convergence{{width:100%;height:420px}}</style></head><body>",
-        esc(&title)
-    );
     let _ = write!(h, "<h1>{}</h1>", esc(&title));
+    intro(&mut h, r);
+    let option = convergence_option(r);
+    convergence_section(&mut h, r);
+    worst_case_section(&mut h, r);
+    h.push_str("<h2>Seeds</h2><table><tr><th>campaign run</th><th>badness</th></tr>");
+    for s in &r.seeds {
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td></tr>",
+            s.campaign_index,
+            num(s.badness)
+        );
+    }
+    h.push_str("</table>");
+    let script = format!(
+        "<script>(function(){{var el=document.getElementById('convergence');\
+         var chart=echarts.init(el,null,{{renderer:'svg'}});\
+         chart.on('finished',function(){{document.body.setAttribute('data-rendered','1');}});\
+         chart.setOption({});}})();</script>",
+        json_for_script(&option.to_string())
+    );
+    crate::report::skeleton(&title, STYLE, &h, &script)
+}
+
+/// The verdict against the campaign and the settings.
+fn intro(h: &mut String, r: &SearchResult) {
     let verdict = if r.beats_campaign {
         format!(
             "The search found a case <b>worse than every campaign run</b>: badness {} against the \
@@ -69,8 +90,10 @@ pub fn render(r: &SearchResult) -> String {
         r.settings.seeds,
         r.settings.population
     );
+}
 
-    // Convergence plot.
+/// The convergence chart's option: worst badness against evaluations, one curve per arm.
+fn convergence_option(r: &SearchResult) -> serde_json::Value {
     let series: Vec<serde_json::Value> = r
         .arms
         .iter()
@@ -101,6 +124,11 @@ pub fn render(r: &SearchResult) -> String {
             "label": {"formatter": "campaign worst", "position": "insideEndTop"},
             "data": [{"yAxis": w}]});
     }
+    option
+}
+
+/// The convergence chart and the table of the arms.
+fn convergence_section(h: &mut String, r: &SearchResult) {
     let n_series = r.arms.len();
     let _ = write!(
         h,
@@ -124,8 +152,10 @@ pub fn render(r: &SearchResult) -> String {
         );
     }
     h.push_str("</table>");
+}
 
-    // The worst case.
+/// The worst case: where it came from, how to fly it again, its distance from nominal.
+fn worst_case_section(h: &mut String, r: &SearchResult) {
     let b = &r.best;
     let _ = write!(
         h,
@@ -136,7 +166,7 @@ pub fn render(r: &SearchResult) -> String {
         b.campaign_index
             .map_or_else(String::new, |i| format!(" (run {i})")),
         num(Some(b.badness)),
-        esc(&b.status),
+        esc(b.status.as_str()),
         if b.reason.is_empty() {
             String::new()
         } else {
@@ -171,11 +201,11 @@ pub fn render(r: &SearchResult) -> String {
     for p in &d.parameters {
         let dim = r.bounds.iter().find(|x| x.target == p.target);
         let boxed = dim.map_or_else(String::new, |x| match &x.axis {
-            super::space::Axis::Continuous { lo, hi } => {
+            crate::search::space::Axis::Continuous { lo, hi } => {
                 format!("[{}, {}]", num(Some(*lo)), num(Some(*hi)))
             }
-            super::space::Axis::Discrete { values } => format!("{values:?}"),
-            super::space::Axis::Fixed { value } => num(Some(*value)),
+            crate::search::space::Axis::Discrete { values } => format!("{values:?}"),
+            crate::search::space::Axis::Fixed { value } => num(Some(*value)),
         });
         let _ = write!(
             h,
@@ -191,25 +221,4 @@ pub fn render(r: &SearchResult) -> String {
         );
     }
     h.push_str("</table>");
-
-    h.push_str("<h2>Seeds</h2><table><tr><th>campaign run</th><th>badness</th></tr>");
-    for s in &r.seeds {
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td>{}</td></tr>",
-            s.campaign_index,
-            num(s.badness)
-        );
-    }
-    h.push_str("</table>");
-    h.push_str(&script_element());
-    let _ = write!(
-        h,
-        "<script>(function(){{var el=document.getElementById('convergence');\
-         var chart=echarts.init(el,null,{{renderer:'svg'}});\
-         chart.on('finished',function(){{document.body.setAttribute('data-rendered','1');}});\
-         chart.setOption({});}})();</script></body></html>",
-        json_for_script(&option.to_string())
-    );
-    h
 }

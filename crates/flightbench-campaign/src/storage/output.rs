@@ -3,28 +3,23 @@
 //!
 //! Crash safety: every finished run is appended to `runs.jsonl` as one complete line with a
 //! single write (and the file is synced every second), so a killed process loses at most the
-//! runs in flight; a torn last line is detected and dropped on resume. Every other file is
-//! written whole to a temporary file, synced and renamed over the old one, so it is always
-//! either the old or the new version, never a partial one.
+//! runs in flight; a torn last line is detected and dropped on resume. Every other file goes
+//! through the one output rule ([`flightbench_io::output`]): written whole to a temporary
+//! file, synced and renamed over the old one, so it is always either the old or the new
+//! version, never a partial one. The file names are [`flightbench_io::campaign_files`]'.
 
-use super::record::RunRecord;
-use super::spec::CampaignSpec;
-use super::{io_err, CampaignError};
+use crate::record::RunRecord;
+use crate::spec::CampaignSpec;
+use crate::{io_err, CampaignError};
+use flightbench_io::output::{self, Target};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-pub const MANIFEST: &str = "manifest.json";
-pub const JOURNAL: &str = "runs.jsonl";
-pub const RUNS_CSV: &str = "runs.csv";
-pub const SUMMARY: &str = "summary.json";
-pub const REPORT: &str = "report.html";
-pub const RETAINED_DIR: &str = "mcap";
-/// The decimated traces of every run (written by the trace store).
-pub const TRACES: &str = "traces.bin";
-/// The verdict against a baseline (`campaign run … --baseline`, `campaign report --baseline`).
-pub const VERDICT: &str = "verdict.json";
+pub use flightbench_io::campaign_files::{
+    JOURNAL, MANIFEST, REPLACED_WHOLE, REPORT, RETAINED_DIR, RUNS_CSV, SUMMARY, TRACES, VERDICT,
+};
 
 /// A value as pretty JSON with a final newline (`summary.json`, `verdict.json`,
 /// `history.json`).
@@ -36,7 +31,7 @@ pub fn pretty_json(v: &impl Serialize) -> String {
 
 /// Create the output directory `out` (and its parents). A path that exists as something other
 /// than a directory is bad input, not an I/O failure.
-pub fn create_out_dir(out: &Path) -> Result<(), CampaignError> {
+pub(crate) fn create_out_dir(out: &Path) -> Result<(), CampaignError> {
     if out.exists() && !out.is_dir() {
         return Err(CampaignError::Usage {
             message: format!(
@@ -48,76 +43,39 @@ pub fn create_out_dir(out: &Path) -> Result<(), CampaignError> {
     std::fs::create_dir_all(out).map_err(|e| io_err(out, e))
 }
 
-/// The name prefix of [`write_atomic`]'s temporary for the file `name` (the process id follows).
-fn temporary_prefix(name: &str) -> String {
-    format!(".{name}.tmp-")
+/// Write `bytes` to the campaign's own file `path` under the output rule
+/// ([`flightbench_io::output`], [`Target::Owned`]): replaced atomically, whole or not at all.
+pub(crate) fn write_owned(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
+    Ok(output::write(path, Target::Owned, bytes)?)
 }
 
-/// Write `bytes` to `path` atomically (temporary file in the same directory, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
-    write_atomic_with(path, |w| w.write_all(bytes))
-}
-
-/// [`write_atomic`] for content produced piece by piece: `fill` writes into a buffered
+/// [`write_owned`] for content produced piece by piece: `fill` writes into a buffered
 /// temporary file, so a large table is never held in memory as one string.
-pub fn write_atomic_with(
+pub(crate) fn write_owned_with(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), CampaignError> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!("{}{}", temporary_prefix(&name), std::process::id()));
-    let written = (|| -> std::io::Result<()> {
-        let f = File::create(&tmp)?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 16, f);
-        fill(&mut w)?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()
-    })();
-    if let Err(e) = written {
-        // The previous file (if any) stays as it was; no half-written temporary is left.
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(path, format!("cannot write: {e}")));
-    }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(path, format!("cannot write: {e}")));
-    }
-    if let Ok(d) = File::open(dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
+    Ok(output::write_with(path, Target::Owned, fill)?)
 }
 
-/// Remove the temporaries of [`write_atomic`] that a killed process left in `dir`
-/// (`.NAME.tmp-PID` for the campaign's own files; nothing else is touched).
-pub fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
-    let entries = std::fs::read_dir(dir).map_err(|e| io_err(dir, e))?;
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        let ours = [MANIFEST, RUNS_CSV, SUMMARY, REPORT, TRACES, VERDICT]
-            .iter()
-            .any(|f| {
-                name.strip_prefix(&temporary_prefix(f))
-                    .is_some_and(|pid| !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
-            });
-        if ours {
-            std::fs::remove_file(entry.path()).map_err(|e| io_err(&entry.path(), e))?;
-        }
-    }
-    Ok(())
+/// Remove the temporaries of the campaign's own files that a killed process left in `dir`
+/// (`.NAME.tmp-PID`; nothing else is touched).
+pub(crate) fn remove_stale_temporaries(dir: &Path) -> Result<(), CampaignError> {
+    Ok(output::remove_stale_temporaries(dir, &REPLACED_WHOLE)?)
 }
 
 /// The entries of `dir` that no flightbench writer put there: everything but the lock, the
-/// temporaries of [`write_atomic`] and the names in `ours`, sorted.
+/// temporaries of the output rule and the names in `ours`, sorted.
 pub(crate) fn foreign_files(dir: &Path, ours: &[&str]) -> Result<Vec<String>, CampaignError> {
     let mut foreign: Vec<String> = std::fs::read_dir(dir)
         .map_err(|e| io_err(dir, e))?
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n != super::lock::LOCK && !n.contains(".tmp-") && !ours.contains(&n.as_str()))
+        .filter(|n| {
+            n != flightbench_io::campaign_files::LOCK
+                && !n.contains(".tmp-")
+                && !ours.contains(&n.as_str())
+        })
         .collect();
     foreign.sort();
     Ok(foreign)
@@ -150,10 +108,19 @@ impl Shard {
             .ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
         let index: u64 = i.trim().parse().map_err(|_| bad("I is not a number"))?;
         let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
-        Self::new(index, count).map_err(|r| bad(&r))
+        Self::checked(index, count).map_err(|r| bad(&r))
     }
 
-    pub fn new(index: u64, count: u64) -> Result<Self, String> {
+    /// Shard `index` of `count` (0 ≤ index < count).
+    pub fn new(index: u64, count: u64) -> Result<Self, CampaignError> {
+        Self::checked(index, count).map_err(|reason| CampaignError::Shard {
+            value: format!("{index}/{count}"),
+            reason,
+        })
+    }
+
+    /// Shard `index` of `count`, or why not (for the callers that name the value themselves).
+    fn checked(index: u64, count: u64) -> Result<Self, String> {
         if count == 0 {
             return Err("shard count N must be >= 1".into());
         }
@@ -223,7 +190,7 @@ impl Shard {
                 });
             }
             let index = offset / step;
-            return Self::new(index, n).map_err(|reason| CampaignError::Shard {
+            return Self::checked(index, n).map_err(|reason| CampaignError::Shard {
                 value: format!("SLURM_ARRAY_TASK_ID={id}"),
                 reason,
             });
@@ -234,7 +201,7 @@ impl Shard {
                 reason: "a Kubernetes Indexed Job needs --shard-count N (= .spec.completions)"
                     .into(),
             })?;
-            return Self::new(index, n).map_err(|reason| CampaignError::Shard {
+            return Self::checked(index, n).map_err(|reason| CampaignError::Shard {
                 value: format!("JOB_COMPLETION_INDEX={index}"),
                 reason,
             });
@@ -268,12 +235,43 @@ pub struct Timing {
     pub sim_wall_s: f64,
     /// Peak resident memory of the process [MB] (Linux VmHWM), if known.
     pub peak_rss_mb: Option<f64>,
-    /// Wall time of writing the tables and report [s] (after the runs).
+    /// Wall time of writing the tables [s] (after the runs; the report, written after the
+    /// manifest, is not counted).
     #[serde(default)]
     pub tables_wall_s: f64,
     /// Wall time of retention [s]: the selected runs flown again with the recorder attached.
     #[serde(default)]
     pub retain_wall_s: f64,
+}
+
+/// Where a campaign directory stands, as `manifest.json` spells it (`"running"`,
+/// `"complete"`, `"interrupted"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ManifestState {
+    /// Runs are outstanding (or the process died).
+    Running,
+    /// Every run of the shard is in.
+    Complete,
+    /// A signal stopped it (`stopped_by` names it).
+    Interrupted,
+}
+
+impl ManifestState {
+    /// The name as written in the manifest.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ManifestState::Running => "running",
+            ManifestState::Complete => "complete",
+            ManifestState::Interrupted => "interrupted",
+        }
+    }
+}
+
+impl std::fmt::Display for ManifestState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// `manifest.json`.
@@ -297,9 +295,8 @@ pub struct Manifest {
     pub crate_version: String,
     pub git_revision: String,
     pub shard: Shard,
-    /// `running` while runs are outstanding (or the process died), `complete` when every run
-    /// of the shard is in, `interrupted` when a signal stopped it (`stopped_by` names it).
-    pub state: String,
+    /// Where the campaign stands ([`ManifestState`]).
+    pub state: ManifestState,
     /// The signal that stopped the last invocation (`SIGINT`, `SIGTERM`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stopped_by: Option<String>,
@@ -336,8 +333,8 @@ impl Manifest {
     }
 
     pub fn write(&self, dir: &Path) -> Result<(), CampaignError> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| io_err(dir, e))?;
-        write_atomic(&dir.join(MANIFEST), format!("{text}\n").as_bytes())
+        let text = serde_json::to_string_pretty(self).map_err(|e| crate::encode_err(dir, e))?;
+        write_owned(&dir.join(MANIFEST), format!("{text}\n").as_bytes())
     }
 }
 
@@ -372,7 +369,7 @@ impl Journal {
 
     /// Append one record as one line (one write call), syncing at most once a second.
     pub fn append(&mut self, r: &RunRecord) -> Result<(), CampaignError> {
-        let mut line = serde_json::to_string(r).map_err(|e| io_err(&self.path, e))?;
+        let mut line = serde_json::to_string(r).map_err(|e| crate::encode_err(&self.path, e))?;
         line.push('\n');
         self.file
             .write_all(line.as_bytes())
@@ -394,15 +391,15 @@ impl Journal {
 pub fn write_journal(dir: &Path, records: &[RunRecord]) -> Result<(), CampaignError> {
     let mut text = String::new();
     for r in records {
-        let line = serde_json::to_string(r).map_err(|e| io_err(dir, e))?;
+        let line = serde_json::to_string(r).map_err(|e| crate::encode_err(dir, e))?;
         text.push_str(&line);
         text.push('\n');
     }
-    write_atomic(&dir.join(JOURNAL), text.as_bytes())
+    write_owned(&dir.join(JOURNAL), text.as_bytes())
 }
 
 /// Peak resident set size of this process [MB] (Linux `/proc/self/status` VmHWM).
-pub fn peak_rss_mb() -> Option<f64> {
+pub(crate) fn peak_rss_mb() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
@@ -449,10 +446,44 @@ mod tests {
     }
 
     #[test]
+    fn an_old_manifest_reads_its_state_and_writes_the_same_strings() {
+        let campaign = crate::Campaign::default_nightly().unwrap();
+        let mut v =
+            serde_json::to_value(crate::runner::new_manifest(&campaign, Shard::ALL)).unwrap();
+        assert_eq!(v["state"], "running");
+        for (text, state) in [
+            ("running", ManifestState::Running),
+            ("complete", ManifestState::Complete),
+            ("interrupted", ManifestState::Interrupted),
+        ] {
+            // A manifest as an earlier version wrote it: the state a plain string.
+            v["state"] = serde_json::Value::String(text.into());
+            let m: Manifest = serde_json::from_value(v.clone()).unwrap();
+            assert_eq!(m.state, state);
+            assert_eq!(serde_json::to_value(&m).unwrap()["state"], text);
+            assert_eq!(state.to_string(), text);
+        }
+        v["state"] = serde_json::Value::String("finished".into());
+        let e = serde_json::from_value::<Manifest>(v)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("finished"), "{e}");
+    }
+
+    #[test]
+    fn an_old_journal_line_reads_its_status() {
+        let line = r#"{"kind":"diverged","t_s":1.5,"reason":"alpha out of the envelope"}"#;
+        let s: crate::RunStatus = serde_json::from_str(line).unwrap();
+        assert_eq!(s.kind(), crate::record::StatusKind::Diverged);
+        assert_eq!(s.word(), "diverged");
+        assert_eq!(serde_json::to_string(&s).unwrap(), line);
+    }
+
+    #[test]
     fn an_atomic_write_replaces_the_file_whole_or_not_at_all() {
         let dir = scratch("atomic");
         let path = dir.join("table.csv");
-        write_atomic_with(&path, |w| {
+        write_owned_with(&path, |w| {
             for i in 0..100_000u64 {
                 writeln!(w, "{i},{}", i * i)?;
             }
@@ -464,7 +495,7 @@ mod tests {
         assert_eq!(text.lines().last(), Some("99999,9999800001"));
 
         // A writer that fails half-way leaves the previous file and no temporary behind.
-        let err = write_atomic_with(&path, |w| {
+        let err = write_owned_with(&path, |w| {
             writeln!(w, "partial")?;
             Err(std::io::Error::other("disk full"))
         })

@@ -12,7 +12,7 @@
 //! Reasons are grouped with their numbers blanked (`alpha … deg out of range`), so runs that
 //! diverged the same way land in one class whatever the value at which they stopped.
 
-use super::record::{RunRecord, RunStatus};
+use crate::record::{RunRecord, RunStatus};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -58,7 +58,7 @@ pub struct Taxonomy {
 
 /// `text` with its numbers blanked to `…` (a number is a digit run, with sign, point and
 /// exponent, not glued to a name such as `a_scale[3]` or `w2`).
-pub fn reason_class(text: &str) -> String {
+pub(crate) fn reason_class(text: &str) -> String {
     let c: Vec<char> = text.chars().collect();
     let mut out = String::new();
     let mut i = 0;

@@ -12,11 +12,11 @@
 //!   finite metrics, and a pass flag that agrees with its status;
 //! * an index recorded twice (overlapping resumes) carries the same result both times.
 
-use super::lock::DirLock;
-use super::output::{Manifest, JOURNAL, MANIFEST};
-use super::record::{non_finite_metric, RunRecord, RunStatus};
-use super::spec::Campaign;
-use super::{io_err, CampaignError};
+use crate::lock::DirLock;
+use crate::output::{Manifest, JOURNAL, MANIFEST};
+use crate::record::{non_finite_metric, RunRecord, RunStatus};
+use crate::spec::Campaign;
+use crate::{io_err, CampaignError};
 use flightbench_core::sim::scenario::Scenario;
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader};
@@ -44,13 +44,13 @@ impl<T> Default for JournalScan<T> {
 }
 
 /// Read `dir/runs.jsonl` without changing it. A missing journal is an empty one.
-pub fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
+pub(crate) fn scan_journal(dir: &Path) -> Result<JournalScan, CampaignError> {
     scan_lines(&dir.join(JOURNAL))
 }
 
 /// Read a JSON-lines journal of `T` (one complete line per entry) without changing it: only
 /// the very last line may be torn (reported, not an error); a missing file is empty.
-pub fn scan_lines<T: serde::de::DeserializeOwned>(
+pub(crate) fn scan_lines<T: serde::de::DeserializeOwned>(
     path: &Path,
 ) -> Result<JournalScan<T>, CampaignError> {
     let file = match File::open(path) {
@@ -101,12 +101,12 @@ pub fn scan_lines<T: serde::de::DeserializeOwned>(
 }
 
 /// Cut a torn last line off the journal (for `--resume`, after validation passed).
-pub fn repair_torn_tail(dir: &Path, good_len: u64) -> Result<(), CampaignError> {
+pub(crate) fn repair_torn_tail(dir: &Path, good_len: u64) -> Result<(), CampaignError> {
     cut_to(&dir.join(JOURNAL), good_len)
 }
 
 /// Cut the file at `path` to its first `good_len` bytes (a journal's torn last line) and sync.
-pub fn cut_to(path: &Path, good_len: u64) -> Result<(), CampaignError> {
+pub(crate) fn cut_to(path: &Path, good_len: u64) -> Result<(), CampaignError> {
     let f = OpenOptions::new()
         .write(true)
         .open(path)
@@ -117,7 +117,7 @@ pub fn cut_to(path: &Path, good_len: u64) -> Result<(), CampaignError> {
 
 /// Check the records (with their line numbers) against the campaign of `manifest`; returns
 /// them sorted by index with identical duplicates removed.
-pub fn check_records(
+pub(crate) fn check_records(
     manifest: &Manifest,
     dir: &Path,
     records: Vec<(usize, RunRecord)>,

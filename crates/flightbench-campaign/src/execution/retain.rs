@@ -1,6 +1,6 @@
 //! Retention: the full record of selected runs in `mcap/`.
 //!
-//! Which runs are kept is [`super::summary::select_retained`] (`all`, `failed`,
+//! Which runs are kept is [`crate::summary::select_retained`] (`all`, `failed`,
 //! `worst-k by METRIC`, `none`). How a kept run is written is a [`Retainer`]: it makes one
 //! [`RetainedRun`] per run, which observes every frame of the (re-)run as a sink and is then
 //! finished with the run's result. Because a run is a pure function of (spec, index), a run
@@ -14,12 +14,13 @@
 //! scenario and `run-NNNNNN.result.json` (the full run result) without telemetry. Every file
 //! is written under a temporary name and renamed when complete.
 
-use super::output::{write_atomic, RETAINED_DIR};
-use super::record::{dispersed, run_one, run_one_traced, LimitedSink, RunRecord};
-use super::spec::Campaign;
-use super::{io_err, CampaignError};
+use crate::output::{write_owned, RETAINED_DIR};
+use crate::record::{dispersed, run_one, run_one_traced, LimitedSink, RunRecord};
+use crate::spec::Campaign;
+use crate::{io_err, CampaignError};
 use flightbench_core::sim::runner::{RunResult, Sink};
 use flightbench_core::sim::scenario::Scenario;
+use flightbench_io::output::{self, OutputFile, Target};
 use flightbench_telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 use std::fs::File;
 use std::io::BufWriter;
@@ -49,7 +50,7 @@ pub trait Retainer: Sync {
         campaign: &Campaign,
         index: u64,
         scenario: &Scenario,
-        values: &[(super::Target, f64)],
+        values: &[(crate::Target, f64)],
     ) -> Result<Box<dyn RetainedRun>, CampaignError>;
 }
 
@@ -80,7 +81,7 @@ impl RetainedRun for JsonRun {
     ) -> Result<Vec<PathBuf>, CampaignError> {
         let stem = run_stem(self.index);
         let toml_path = self.dir.join(format!("{stem}.scenario.toml"));
-        write_atomic(&toml_path, self.scenario_toml.as_bytes())?;
+        write_owned(&toml_path, self.scenario_toml.as_bytes())?;
         let json = serde_json::json!({
             "index": record.index,
             "seed": record.seed,
@@ -91,8 +92,9 @@ impl RetainedRun for JsonRun {
             "result": result,
         });
         let json_path = self.dir.join(format!("{stem}.result.json"));
-        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
-        write_atomic(&json_path, format!("{text}\n").as_bytes())?;
+        let text =
+            serde_json::to_string_pretty(&json).map_err(|e| crate::encode_err(&json_path, e))?;
+        write_owned(&json_path, format!("{text}\n").as_bytes())?;
         Ok(vec![toml_path, json_path])
     }
 }
@@ -108,7 +110,7 @@ impl Retainer for JsonRetainer {
         _campaign: &Campaign,
         index: u64,
         scenario: &Scenario,
-        _values: &[(super::Target, f64)],
+        _values: &[(crate::Target, f64)],
     ) -> Result<Box<dyn RetainedRun>, CampaignError> {
         Ok(Box::new(JsonRun {
             dir: dir.to_path_buf(),
@@ -127,7 +129,7 @@ pub struct McapRetainer;
 pub fn campaign_provenance(
     campaign: &Campaign,
     scenario: &Scenario,
-    values: &[(super::Target, f64)],
+    values: &[(crate::Target, f64)],
 ) -> Provenance {
     let mut p = Provenance::of_scenario(scenario);
     p.seed = Some(campaign.spec.seed);
@@ -137,57 +139,67 @@ pub fn campaign_provenance(
     p
 }
 
-/// An MCAP file being written under a temporary name, renamed to `path` when finished.
+/// An MCAP file being written under the output rule: a temporary beside `path`, put in place
+/// when finished, removed when dropped unfinished.
 pub struct McapRun {
     sink: McapSink<BufWriter<File>>,
-    tmp: PathBuf,
-    path: PathBuf,
+    out: OutputFile,
     /// Also write the dispersed scenario next to the file.
     scenario_toml: Option<(PathBuf, String)>,
 }
 
 impl McapRun {
-    /// Start `path` for run `index` of `campaign`.
+    /// Start `path` (whose owner `target` says) for run `index` of `campaign`.
     pub fn create(
         path: &Path,
+        target: Target<'_>,
         campaign: &Campaign,
         scenario: &Scenario,
-        values: &[(super::Target, f64)],
+        values: &[(crate::Target, f64)],
     ) -> Result<Self, CampaignError> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "run.mcap".into());
-        let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+        let mut out = output::create(path, target)?;
+        let file = out
+            .file()
+            .try_clone()
+            .map_err(|e| io_err(out.writing(), e))?;
         let prov = campaign_provenance(campaign, scenario, values);
-        let sink = McapSink::create(
-            &tmp,
-            true,
+        let sink = McapSink::new(
+            BufWriter::new(file),
             scenario,
             &prov,
             McapOptions::default().single_threaded(),
         )
-        .map_err(|e| io_err(&tmp, e))?;
+        .map_err(|e| telemetry_err(path, e))?;
         Ok(Self {
             sink,
-            tmp,
-            path: path.to_path_buf(),
+            out,
             scenario_toml: None,
         })
     }
 
     /// Finish the file with the run's end and move it into place.
     pub fn finish_run(self, result: &RunResult) -> Result<Vec<PathBuf>, CampaignError> {
-        self.sink
-            .finish_file(&RunEnd::of(result))
-            .map_err(|e| io_err(&self.tmp, e))?;
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| io_err(&self.path, e))?;
-        let mut written = vec![self.path.clone()];
+        let path = self.out.target().to_path_buf();
+        let (_, w) = self
+            .sink
+            .finish_into_inner(&RunEnd::of(result))
+            .map_err(|e| telemetry_err(&path, e))?;
+        w.into_inner().map_err(|e| io_err(&path, e.into_error()))?;
+        self.out.commit()?;
+        let mut written = vec![path];
         if let Some((p, text)) = &self.scenario_toml {
-            write_atomic(p, text.as_bytes())?;
+            write_owned(p, text.as_bytes())?;
             written.push(p.clone());
         }
         Ok(written)
+    }
+}
+
+/// A telemetry failure writing `path`.
+fn telemetry_err(path: &Path, e: flightbench_telemetry::TelemetryError) -> CampaignError {
+    CampaignError::Telemetry {
+        path: path.display().to_string(),
+        source: Box::new(e),
     }
 }
 
@@ -205,9 +217,8 @@ impl RetainedRun for McapRun {
     }
 
     fn abandon(self: Box<Self>) {
-        let tmp = self.tmp.clone();
+        // Dropping the unfinished output removes its temporary.
         drop(self);
-        let _ = std::fs::remove_file(tmp);
     }
 }
 
@@ -218,11 +229,12 @@ impl Retainer for McapRetainer {
         campaign: &Campaign,
         index: u64,
         scenario: &Scenario,
-        values: &[(super::Target, f64)],
+        values: &[(crate::Target, f64)],
     ) -> Result<Box<dyn RetainedRun>, CampaignError> {
         let stem = run_stem(index);
         let mut run = McapRun::create(
             &dir.join(format!("{stem}.mcap")),
+            Target::Owned,
             campaign,
             scenario,
             values,
@@ -250,7 +262,7 @@ pub fn record_run(
     let (values, scenario) = dispersed(campaign, index);
     let note = |reason: &str| -> Result<Vec<PathBuf>, CampaignError> {
         let p = dir.join(format!("{}.scenario.toml", run_stem(index)));
-        write_atomic(
+        write_owned(
             &p,
             format!("# run {index}: no telemetry: {reason}\n").as_bytes(),
         )?;
@@ -275,26 +287,20 @@ pub fn record_run(
     Ok((record, paths))
 }
 
-/// Fly run `index` again and write its full telemetry to `path` (`campaign rerun --mcap`).
+/// Fly run `index` again and write its full telemetry to `path` (`campaign rerun --mcap`, a
+/// user-named output: `target` says what it may replace).
 /// A run whose scenario cannot be built has no telemetry: an error naming the reason.
 pub fn rerun_to_mcap(
     campaign: &Campaign,
     index: u64,
     path: &Path,
+    target: Target<'_>,
 ) -> Result<RunRecord, CampaignError> {
     let (values, scenario) = dispersed(campaign, index);
     let scenario = scenario.map_err(|reason| CampaignError::Usage {
         message: format!("run {index} has no telemetry: {reason}"),
     })?;
-    if path.exists() {
-        return Err(CampaignError::Usage {
-            message: format!("{}: exists; choose another --mcap path", path.display()),
-        });
-    }
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| io_err(parent, e))?;
-    }
-    let mut run = McapRun::create(path, campaign, &scenario, &values)?;
+    let mut run = McapRun::create(path, target, campaign, &scenario, &values)?;
     let (record, result) = run_one(campaign, index, &mut [&mut run.sink]);
     match result {
         Some(result) => {
@@ -302,9 +308,8 @@ pub fn rerun_to_mcap(
             Ok(record)
         }
         None => {
-            let tmp = run.tmp.clone();
+            // Dropping the unfinished output removes its temporary.
             drop(run);
-            let _ = std::fs::remove_file(tmp);
             Err(CampaignError::Usage {
                 message: format!("run {index} has no telemetry: {}", record.status.reason()),
             })
@@ -314,7 +319,7 @@ pub fn rerun_to_mcap(
 
 /// Retain the selected runs of a campaign directory: fly each again with the retainer and
 /// check its record equals the recorded one (determinism).
-pub fn retain_runs(
+pub(crate) fn retain_runs(
     campaign: &Campaign,
     out: &Path,
     recorded: &[RunRecord],
@@ -350,7 +355,7 @@ pub fn retain_runs(
 
 /// Remove retained files of runs no longer selected (after an extension the worst k may be
 /// other runs). Only `run-NNNNNN.*` files are touched.
-pub fn prune(dir: &Path, keep: &[u64]) -> Result<(), CampaignError> {
+pub(crate) fn prune(dir: &Path, keep: &[u64]) -> Result<(), CampaignError> {
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Ok(());
     };
@@ -362,10 +367,7 @@ pub fn prune(dir: &Path, keep: &[u64]) -> Result<(), CampaignError> {
             .and_then(|n| n.parse::<u64>().ok());
         if let Some(i) = index {
             if !keep.contains(&i) {
-                std::fs::remove_file(e.path()).map_err(|err| CampaignError::Io {
-                    path: e.path().display().to_string(),
-                    message: err.to_string(),
-                })?;
+                std::fs::remove_file(e.path()).map_err(|err| io_err(&e.path(), err))?;
             }
         }
     }

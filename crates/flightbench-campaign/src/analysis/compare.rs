@@ -2,7 +2,7 @@
 //! baseline campaign.
 //!
 //! Per verdict metric (all "lower is better" or "higher is better", see
-//! [`super::metric::Better`]), over the runs that flew — a run that diverged or was cut by the
+//! [`crate::metric::Better`]), over the runs that flew — a run that diverged or was cut by the
 //! step budget, and a value "never", count as the *worst* value, so that percentiles and
 //! verdicts cannot improve because more runs diverged (survivorship); invalid draws never flew
 //! and are left out of the metrics (the failure rate counts them):
@@ -24,15 +24,16 @@
 //! order-statistics (Clopper–Pearson) lower bound at the configured confidence. When the spec
 //! hashes differ, the verdict lists what changed (spec fields and base scenario entries).
 
-use super::directory::CampaignDir;
-use super::metric::{Better, Metric};
-use super::output::{Manifest, Shard};
-use super::record::{RunRecord, RunStatus};
-use super::stats::{
+use crate::directory::CampaignDir;
+use crate::metric::{Better, Metric};
+use crate::output::{Manifest, Shard};
+use crate::record::{RunRecord, RunStatus};
+use crate::spec::VerdictSpec;
+use crate::stats::{
     kolmogorov_smirnov, mann_whitney, quantile_sorted, wilcoxon_signed_rank, TwoSample,
 };
-use super::summary::Demonstrated;
-use super::CampaignError;
+use crate::summary::Demonstrated;
+use crate::CampaignError;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -186,7 +187,7 @@ fn load(dir: &Path) -> Result<(Manifest, Vec<RunRecord>), CampaignError> {
             m.shard
         )));
     }
-    if m.state != "complete" {
+    if m.state != crate::output::ManifestState::Complete {
         return Err(usage(format!(
             "the campaign is not complete (state `{}`); finish it with `campaign run … --resume`",
             m.state
@@ -264,6 +265,127 @@ fn shift(base: Option<f64>, cur: Option<f64>, floor: f64) -> Option<f64> {
     Some((c - b) / b.abs().max(floor))
 }
 
+/// The verdict on one metric: quantile shifts, rank tests (paired when `paired`) and the
+/// share of runs at the worst value, against the thresholds of `vd`.
+fn metric_verdict(
+    m: &Metric,
+    vd: &VerdictSpec,
+    br: &[RunRecord],
+    cr: &[RunRecord],
+    paired: bool,
+) -> MetricVerdict {
+    let sign = m.worse_sign();
+    let (a, b) = (oriented(br, m), oriented(cr, m));
+    let (qa, qb) = (quantiles(&a, sign), quantiles(&b, sign));
+    let raw = |v: &[f64], q: f64| quantile_sorted(v, q);
+    let p50 = shift(raw(&a, 0.5), raw(&b, 0.5), vd.abs_floor);
+    let p95 = shift(raw(&a, 0.95), raw(&b, 0.95), vd.abs_floor);
+    let mx = shift(a.last().copied(), b.last().copied(), vd.abs_floor);
+    // Rank tests on the finite values mapped so that +∞ ties at the top.
+    let finite = |v: &[f64]| -> Vec<f64> {
+        v.iter()
+            .map(|x| if x.is_finite() { *x } else { f64::MAX })
+            .collect()
+    };
+    let mw = mann_whitney(&finite(&b), &finite(&a));
+    let ks = kolmogorov_smirnov(&finite(&b), &finite(&a));
+    let wx = paired
+        .then(|| wilcoxon_signed_rank(&paired_differences(br, cr, m)))
+        .flatten();
+    let worst = |v: &[f64]| v.iter().filter(|x| x.is_infinite()).count();
+    let (wa, wb) = (worst(&a), worst(&b));
+    let mut why = Vec::new();
+    let name = m.name();
+    let pct = |x: f64| {
+        if x.is_finite() {
+            format!("{:+.1} %", x * 100.0)
+        } else {
+            "to never".into()
+        }
+    };
+    let (test, test_name) = match wx {
+        Some(t) => (Some(t), "paired Wilcoxon"),
+        None => (mw, "Mann-Whitney"),
+    };
+    if let (Some(s), Some(t)) = (p50, test) {
+        if s > vd.p50_rel && t.p_value < vd.alpha {
+            why.push(format!(
+                "{name}: median worse by {} (allowed {:.1} %), {test_name} p = {:.2e} < {}",
+                pct(s),
+                vd.p50_rel * 100.0,
+                t.p_value,
+                vd.alpha
+            ));
+        }
+    }
+    // Survivorship: more runs at the worst value is worse, whatever the survivors do.
+    let (fa, fb) = (
+        wa as f64 / a.len().max(1) as f64,
+        wb as f64 / b.len().max(1) as f64,
+    );
+    if fb - fa > vd.failure_rate_abs + 1e-12 {
+        why.push(format!(
+            "{name}: {wb} of {} runs at the worst value (diverged, cut or never) against {wa} \
+             of {} (+{:.2} points, allowed +{:.2})",
+            b.len(),
+            a.len(),
+            (fb - fa) * 100.0,
+            vd.failure_rate_abs * 100.0
+        ));
+    }
+    if let Some(s) = p95 {
+        if s > vd.p95_rel {
+            why.push(format!(
+                "{name}: p95 worse by {} (allowed {:.1} %)",
+                pct(s),
+                vd.p95_rel * 100.0
+            ));
+        }
+    }
+    if let Some(s) = mx {
+        if s > vd.max_rel {
+            why.push(format!(
+                "{name}: max worse by {} (allowed {:.1} %)",
+                pct(s),
+                vd.max_rel * 100.0
+            ));
+        }
+    }
+    MetricVerdict {
+        metric: name,
+        better: match m.better() {
+            Better::Higher => "higher",
+            _ => "lower",
+        }
+        .into(),
+        baseline: qa,
+        current: qb,
+        p50_shift: p50,
+        p95_shift: p95,
+        max_shift: mx,
+        mann_whitney: mw,
+        kolmogorov_smirnov: ks,
+        wilcoxon: wx,
+        worst_runs_baseline: wa,
+        worst_runs_current: wb,
+        regressed: !why.is_empty(),
+        reasons: why,
+    }
+}
+
+/// The failure rates of both campaigns and whether the rise exceeds the allowed one.
+fn failure_rate(vd: &VerdictSpec, br: &[RunRecord], cr: &[RunRecord]) -> FailureRate {
+    let rate = |r: &[RunRecord]| r.iter().filter(|x| !x.passed).count() as f64 / r.len() as f64;
+    let (fb, fc) = (rate(br), rate(cr));
+    FailureRate {
+        baseline: fb,
+        current: fc,
+        change: fc - fb,
+        allowed_increase: vd.failure_rate_abs,
+        regressed: fc - fb > vd.failure_rate_abs + 1e-12,
+    }
+}
+
 /// Compare two campaign directories.
 pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError> {
     let (cm, cr) = load(current)?;
@@ -278,119 +400,16 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
         && cm.spec.runs == bm.spec.runs
         && targets(&cm) == targets(&bm);
     for m in &vd.metrics {
-        let sign = m.worse_sign();
-        let (a, b) = (oriented(&br, m), oriented(&cr, m));
-        let (qa, qb) = (quantiles(&a, sign), quantiles(&b, sign));
-        let raw = |v: &[f64], q: f64| quantile_sorted(v, q);
-        let p50 = shift(raw(&a, 0.5), raw(&b, 0.5), vd.abs_floor);
-        let p95 = shift(raw(&a, 0.95), raw(&b, 0.95), vd.abs_floor);
-        let mx = shift(a.last().copied(), b.last().copied(), vd.abs_floor);
-        // Rank tests on the finite values mapped so that +∞ ties at the top.
-        let finite = |v: &[f64]| -> Vec<f64> {
-            v.iter()
-                .map(|x| if x.is_finite() { *x } else { f64::MAX })
-                .collect()
-        };
-        let mw = mann_whitney(&finite(&b), &finite(&a));
-        let ks = kolmogorov_smirnov(&finite(&b), &finite(&a));
-        let wx = paired
-            .then(|| wilcoxon_signed_rank(&paired_differences(&br, &cr, m)))
-            .flatten();
-        let worst = |v: &[f64]| v.iter().filter(|x| x.is_infinite()).count();
-        let (wa, wb) = (worst(&a), worst(&b));
-        let mut why = Vec::new();
-        let name = m.name();
-        let pct = |x: f64| {
-            if x.is_finite() {
-                format!("{:+.1} %", x * 100.0)
-            } else {
-                "to never".into()
-            }
-        };
-        let (test, test_name) = match wx {
-            Some(t) => (Some(t), "paired Wilcoxon"),
-            None => (mw, "Mann-Whitney"),
-        };
-        if let (Some(s), Some(t)) = (p50, test) {
-            if s > vd.p50_rel && t.p_value < vd.alpha {
-                why.push(format!(
-                    "{name}: median worse by {} (allowed {:.1} %), {test_name} p = {:.2e} < {}",
-                    pct(s),
-                    vd.p50_rel * 100.0,
-                    t.p_value,
-                    vd.alpha
-                ));
-            }
-        }
-        // Survivorship: more runs at the worst value is worse, whatever the survivors do.
-        let (fa, fb) = (
-            wa as f64 / a.len().max(1) as f64,
-            wb as f64 / b.len().max(1) as f64,
-        );
-        if fb - fa > vd.failure_rate_abs + 1e-12 {
-            why.push(format!(
-                "{name}: {wb} of {} runs at the worst value (diverged, cut or never) against {wa} \
-                 of {} (+{:.2} points, allowed +{:.2})",
-                b.len(),
-                a.len(),
-                (fb - fa) * 100.0,
-                vd.failure_rate_abs * 100.0
-            ));
-        }
-        if let Some(s) = p95 {
-            if s > vd.p95_rel {
-                why.push(format!(
-                    "{name}: p95 worse by {} (allowed {:.1} %)",
-                    pct(s),
-                    vd.p95_rel * 100.0
-                ));
-            }
-        }
-        if let Some(s) = mx {
-            if s > vd.max_rel {
-                why.push(format!(
-                    "{name}: max worse by {} (allowed {:.1} %)",
-                    pct(s),
-                    vd.max_rel * 100.0
-                ));
-            }
-        }
-        reasons.extend(why.iter().cloned());
-        metrics.push(MetricVerdict {
-            metric: name,
-            better: match m.better() {
-                Better::Higher => "higher",
-                _ => "lower",
-            }
-            .into(),
-            baseline: qa,
-            current: qb,
-            p50_shift: p50,
-            p95_shift: p95,
-            max_shift: mx,
-            mann_whitney: mw,
-            kolmogorov_smirnov: ks,
-            wilcoxon: wx,
-            worst_runs_baseline: wa,
-            worst_runs_current: wb,
-            regressed: !why.is_empty(),
-            reasons: why,
-        });
+        let v = metric_verdict(m, vd, &br, &cr, paired);
+        reasons.extend(v.reasons.iter().cloned());
+        metrics.push(v);
     }
-    let rate = |r: &[RunRecord]| r.iter().filter(|x| !x.passed).count() as f64 / r.len() as f64;
-    let (fb, fc) = (rate(&br), rate(&cr));
-    let fr = FailureRate {
-        baseline: fb,
-        current: fc,
-        change: fc - fb,
-        allowed_increase: vd.failure_rate_abs,
-        regressed: fc - fb > vd.failure_rate_abs + 1e-12,
-    };
+    let fr = failure_rate(vd, &br, &cr);
     if fr.regressed {
         reasons.push(format!(
             "failure rate rose from {:.2} % to {:.2} % (allowed +{:.2} points)",
-            fb * 100.0,
-            fc * 100.0,
+            fr.baseline * 100.0,
+            fr.current * 100.0,
             vd.failure_rate_abs * 100.0
         ));
     }
@@ -439,7 +458,7 @@ pub fn compare(current: &Path, baseline: &Path) -> Result<Verdict, CampaignError
 
 impl Verdict {
     pub fn to_json(&self) -> String {
-        super::output::pretty_json(self)
+        crate::output::pretty_json(self)
     }
 
     /// A markdown report (for CI job summaries and pull-request comments).

@@ -2,8 +2,8 @@
 //! [`crate::plot`], the data as inline JSON; no network access) that answers, in this order:
 //!
 //! 1. **Headline** — the verdict against the baseline when one is given, the pass rate with its
-//!    order-statistics lower bound, the failure taxonomy in one line ([`super::taxonomy`]) and
-//!    the most influential parameter ([`super::sensitivity`]);
+//!    order-statistics lower bound, the failure taxonomy in one line ([`crate::taxonomy`]) and
+//!    the most influential parameter ([`crate::sensitivity`]);
 //! 2. **Failure taxonomy** — diverged by reason, pass criteria missed by criterion, invalid draws
 //!    as a property of the dispersion set;
 //! 3. **Verdict** (with a baseline) — per metric, survivorship-honest, paired when possible, and
@@ -14,7 +14,7 @@
 //! 5. **Distributions** — the empirical CDF of each key metric over the runs that flew, on a log
 //!    axis when skewed (else zoomable), threshold and p50/p95 labelled, failed runs marked;
 //! 6. **Time histories** — percentile envelopes across every run from `traces.bin`
-//!    ([`super::traces`]) with the worst runs overlaid: α, β, ps against their references,
+//!    ([`crate::traces`]) with the worst runs overlaid: α, β, ps against their references,
 //!    surfaces and nozzles against their limits, manifold residuals against their thresholds;
 //! 7. **Worst runs that flew** — the retained runs with their dispersed values, links to their
 //!    files in `mcap/` and a rerun command with the directory's absolute path (checked against
@@ -27,18 +27,22 @@
 //! test reads. Scatter points are thinned to [`MAX_SCATTER_POINTS`] passing runs per plot; every
 //! failed run is kept. A 10,000-run report stays a few MB: envelopes, not lines per run.
 
-use super::compare::Verdict;
-use super::directory::CampaignDir;
-use super::metric::Metric;
-use super::output::{write_atomic, REPORT, RETAINED_DIR, VERDICT};
-use super::record::{RunRecord, RunStatus};
-use super::retain::run_stem;
-use super::sensitivity::{failure_by_bin, worst_oriented, Influence};
-use super::spec::CampaignSpec;
-use super::stats::{quantile_sorted, Describe};
-use super::summary::Summary;
-use super::traces::{envelope, signal, TraceSet};
-use super::CampaignError;
+pub mod history_page;
+pub mod plot;
+pub mod search_page;
+
+use crate::compare::Verdict;
+use crate::directory::CampaignDir;
+use crate::metric::Metric;
+use crate::output::{write_owned, REPORT, RETAINED_DIR, VERDICT};
+use crate::record::{RunRecord, RunStatus};
+use crate::retain::run_stem;
+use crate::sensitivity::{failure_by_bin, worst_oriented, Influence};
+use crate::spec::CampaignSpec;
+use crate::stats::{quantile_sorted, Describe};
+use crate::summary::Summary;
+use crate::traces::{envelope, signal, TraceSet};
+use crate::CampaignError;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -60,14 +64,10 @@ const CDF_POINTS: usize = 400;
 /// HTML text or attribute content: the one escape of every page.
 pub(crate) use crate::plot::escape_html as esc;
 
+/// A number of a table or text of the report: the one formatter of the bench
+/// ([`flightbench_core::format::optional`], four decimals), `–` when missing.
 pub(crate) fn fmt_num(v: Option<f64>) -> String {
-    match v {
-        None => "–".into(),
-        Some(0.0) => "0".into(),
-        Some(x) if !x.is_finite() => "∞".into(),
-        Some(x) if x.abs() >= 1e5 || x.abs() < 1e-3 => format!("{x:.3e}"),
-        Some(x) => format!("{x:.4}"),
-    }
+    flightbench_core::format::optional(v, 4, "–")
 }
 
 /// A value rounded to 5 significant digits for the page's data (`null` if not finite).
@@ -529,138 +529,163 @@ fn envelope_chart(
 /// The time-history charts from the trace store.
 fn envelope_charts(traces: &TraceSet, overlay: &[(u64, bool)]) -> Vec<Chart> {
     let times = traces.header.times();
-    let col = |name: &str| {
-        signal(name)
-            .map(|s| traces.column_series(s))
-            .unwrap_or_default()
-    };
-    // The largest of a group of signals at each instant (NaN once the run ended).
-    let group_max = |names: &[&str]| -> Vec<(u64, Vec<f64>)> {
-        let cols: Vec<Vec<(u64, Vec<f64>)>> = names.iter().map(|n| col(n)).collect();
-        let Some(first) = cols.first() else {
-            return Vec::new();
-        };
-        first
-            .iter()
-            .enumerate()
-            .map(|(r, (i, v))| {
-                let m: Vec<f64> = (0..v.len())
-                    .map(|k| {
-                        cols.iter().map(|c| c[r].1[k]).fold(f64::NAN, |a, b| {
-                            if a.is_nan() || b > a {
-                                b
-                            } else {
-                                a
-                            }
-                        })
-                    })
-                    .collect();
-                (*i, m)
-            })
-            .collect()
-    };
-    let sat = |what: &str| {
-        vec![
-            (1.0, format!("magnitude limit M ({what})")),
-            (0.98, "saturated (0.98 M, MODEL.md §9)".to_string()),
-        ]
-    };
-    let deg_s = 0.1;
-    let deg_s2 = 0.5;
-    let mut v = vec![
-        envelope_chart(
+    let tracked = [
+        (
             "env-alpha",
             "α against its reference",
             "α [deg]",
-            &times,
-            &col("alpha"),
-            Some(&col("alpha_ref")),
-            overlay,
-            &[],
-            false,
+            "alpha",
+            "alpha_ref",
         ),
-        envelope_chart(
+        (
             "env-beta",
             "β against its reference",
             "β [deg]",
-            &times,
-            &col("beta"),
-            Some(&col("beta_ref")),
-            overlay,
-            &[],
-            false,
+            "beta",
+            "beta_ref",
         ),
-        envelope_chart(
+        (
             "env-ps",
             "ps against its reference",
             "ps [deg/s]",
-            &times,
-            &col("ps"),
-            Some(&col("ps_ref")),
-            overlay,
-            &[],
-            false,
+            "ps",
+            "ps_ref",
         ),
-        envelope_chart(
+    ];
+    let mut v: Vec<Chart> = tracked
+        .iter()
+        .map(|(id, title, yname, name, reference)| {
+            let reference = column(traces, reference);
+            envelope_chart(
+                id,
+                title,
+                yname,
+                &times,
+                &column(traces, name),
+                Some(&reference),
+                overlay,
+                &[],
+                false,
+            )
+        })
+        .collect();
+    let deflections: [(&str, &str, &[&str], &str); 2] = [
+        (
             "env-surfaces",
             "Surfaces: largest |δ|/M of da, de, dr",
-            "|δ|/M [fraction of limit]",
-            &times,
-            &group_max(&["da", "de", "dr"]),
-            None,
-            overlay,
-            &sat("surfaces"),
-            false,
+            &["da", "de", "dr"],
+            "surfaces",
         ),
-        envelope_chart(
+        (
             "env-nozzles",
             "Nozzles: largest |δ|/M of dyl, dyr, dzl, dzr",
+            &["dyl", "dyr", "dzl", "dzr"],
+            "nozzles",
+        ),
+    ];
+    for (id, title, names, what) in deflections {
+        let limits = vec![
+            (1.0, format!("magnitude limit M ({what})")),
+            (0.98, "saturated (0.98 M, MODEL.md §9)".to_string()),
+        ];
+        v.push(envelope_chart(
+            id,
+            title,
             "|δ|/M [fraction of limit]",
             &times,
-            &group_max(&["dyl", "dyr", "dzl", "dzr"]),
+            &group_max(traces, names),
             None,
             overlay,
-            &sat("nozzles"),
+            &limits,
             false,
-        ),
-        envelope_chart(
+        ));
+    }
+    let residuals: [ResidualChart<'_>; 2] = [
+        (
             "env-r1",
             "Manifold residuals r_W1, r_D1 (larger of the two)",
             "r [deg/s]",
-            &times,
-            &group_max(&["r_w1", "r_d1"]),
-            None,
-            overlay,
-            &[(deg_s, "threshold 0.1 deg/s (MODEL.md §9)".into())],
-            true,
+            &["r_w1", "r_d1"],
+            0.1,
+            "threshold 0.1 deg/s (MODEL.md §9)",
         ),
-        envelope_chart(
+        (
             "env-r2",
             "Manifold residuals r_W2, r_D2 (larger of the two)",
             "r [deg/s²]",
-            &times,
-            &group_max(&["r_w2", "r_d2"]),
-            None,
-            overlay,
-            &[(deg_s2, "threshold 0.5 deg/s² (MODEL.md §9)".into())],
-            true,
+            &["r_w2", "r_d2"],
+            0.5,
+            "threshold 0.5 deg/s² (MODEL.md §9)",
         ),
     ];
-    // Positive values only on the log axes.
-    for c in v.iter_mut().skip(5) {
-        if let Some(series) = c.option["series"].as_array_mut() {
-            for s in series {
-                if let Some(d) = s["data"].as_array_mut() {
-                    for p in d {
-                        if p[1].as_f64().is_some_and(|y| y <= 0.0) {
-                            p[1] = Value::Null;
+    for (id, title, yname, names, threshold, text) in residuals {
+        let mut c = envelope_chart(
+            id,
+            title,
+            yname,
+            &times,
+            &group_max(traces, names),
+            None,
+            overlay,
+            &[(threshold, text.into())],
+            true,
+        );
+        positive_only(&mut c);
+        v.push(c);
+    }
+    v
+}
+
+/// A residual envelope: id, title, axis name, the signals, the threshold and its label.
+type ResidualChart<'a> = (&'a str, &'a str, &'a str, &'a [&'a str], f64, &'a str);
+
+/// The series of the signal `name` of every traced run (empty for an unknown signal).
+fn column(traces: &TraceSet, name: &str) -> Vec<(u64, Vec<f64>)> {
+    signal(name)
+        .map(|s| traces.column_series(s))
+        .unwrap_or_default()
+}
+
+/// The largest of a group of signals at each instant of every run (NaN once the run ended).
+fn group_max(traces: &TraceSet, names: &[&str]) -> Vec<(u64, Vec<f64>)> {
+    let cols: Vec<Vec<(u64, Vec<f64>)>> = names.iter().map(|n| column(traces, n)).collect();
+    let Some(first) = cols.first() else {
+        return Vec::new();
+    };
+    first
+        .iter()
+        .enumerate()
+        .map(|(r, (i, v))| {
+            let m: Vec<f64> = (0..v.len())
+                .map(|k| {
+                    cols.iter().map(|c| c[r].1[k]).fold(f64::NAN, |a, b| {
+                        if a.is_nan() || b > a {
+                            b
+                        } else {
+                            a
                         }
-                    }
+                    })
+                })
+                .collect();
+            (*i, m)
+        })
+        .collect()
+}
+
+/// Positive values only on a log axis: the others become gaps.
+fn positive_only(c: &mut Chart) {
+    let Some(series) = c.option["series"].as_array_mut() else {
+        return;
+    };
+    for s in series {
+        if let Some(d) = s["data"].as_array_mut() {
+            for p in d {
+                if p[1].as_f64().is_some_and(|y| y <= 0.0) {
+                    p[1] = Value::Null;
                 }
             }
         }
     }
-    v
 }
 
 const STYLE: &str = r#"
@@ -720,15 +745,25 @@ const SCRIPT: &str = r#"
 })();
 "#;
 
-/// A whole page: style, the plotting library, the body, the charts' data and the script.
-pub(crate) fn page(title: &str, body: &str, charts: Value, rerun: &str) -> String {
-    let data = json!({"charts": charts, "rerun": rerun});
-    let json = crate::plot::json_for_script(&data.to_string());
+/// The one page skeleton of every page (report, search, history): doctype, head with the
+/// title, `style` and the plotting library, then `body` and `scripts` (complete elements).
+pub(crate) fn skeleton(title: &str, style: &str, body: &str, scripts: &str) -> String {
     format!(
-        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8><title>{}</title><style>{STYLE}</style>{}</head><body>{body}<script type=\"application/json\" id=\"report-data\">{json}</script><script>{SCRIPT}</script></body></html>\n",
+        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8><title>{}</title><style>{style}</style>{}</head><body>{body}{scripts}</body></html>\n",
         esc(title),
         crate::plot::script_element()
     )
+}
+
+/// A page of charts (the report, the history): the body, the charts' data and the script
+/// that renders them, in the [`skeleton`].
+pub(crate) fn page(title: &str, body: &str, charts: Value, rerun: &str) -> String {
+    let data = json!({"charts": charts, "rerun": rerun});
+    let json = crate::plot::json_for_script(&data.to_string());
+    let scripts = format!(
+        "<script type=\"application/json\" id=\"report-data\">{json}</script><script>{SCRIPT}</script>"
+    );
+    skeleton(title, STYLE, body, &scripts)
 }
 
 fn stats_row(out: &mut String, name: &str, d: &Describe) {
@@ -765,7 +800,7 @@ fn shell_word(s: &str) -> String {
 
 /// The rerun command prefix for a directory: its absolute path, so the command works from any
 /// directory (and `campaign rerun DIR` checks the run against the journal).
-pub fn rerun_prefix(dir: &Path) -> String {
+pub(crate) fn rerun_prefix(dir: &Path) -> String {
     let abs = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
     format!(
         "flightbench campaign rerun {}",
@@ -862,7 +897,7 @@ fn taxonomy_section(h: &mut String, s: &Summary) {
         t.flown,
         t.control_law_failure_rate * 100.0
     );
-    let table = |h: &mut String, title: &str, rows: &[super::taxonomy::ClassCount]| {
+    let table = |h: &mut String, title: &str, rows: &[crate::taxonomy::ClassCount]| {
         let _ = write!(
             h,
             "<table><tr><th class=s>{}</th><th>runs</th><th class=s>first runs</th></tr>",
@@ -934,7 +969,7 @@ fn verdict_section(h: &mut String, v: &Verdict) {
         v.failure_rate.allowed_increase * 100.0
     );
     h.push_str("<table><tr><th class=s>metric</th><th>p50 base</th><th>p50 now</th><th>p95 base</th><th>p95 now</th><th>max base</th><th>max now</th><th>worst runs</th><th>Wilcoxon p</th><th>Mann–Whitney p</th><th>KS D</th><th class=s>verdict</th></tr>");
-    let p = |t: Option<super::stats::TwoSample>| {
+    let p = |t: Option<crate::stats::TwoSample>| {
         t.map_or("–".into(), |t| format!("{:.2e}", t.p_value))
     };
     for m in &v.metrics {
@@ -1002,8 +1037,33 @@ pub fn render(
     if let Some(v) = verdict {
         verdict_section(&mut h, v);
     }
+    sensitivity_section(&mut h, &mut charts, spec, summary, records, &top);
+    distributions_section(&mut h, &mut charts, spec, records, &top);
+    time_histories_section(&mut h, &mut charts, summary, records, traces);
+    let rerun = rerun_prefix(dir);
+    worst_runs_section(&mut h, dir, summary, records, &rerun);
+    statistics_section(&mut h, spec, summary);
+    let charts: Vec<Value> = charts
+        .into_iter()
+        .map(|c| json!({"id": c.id, "kind": c.kind, "option": c.option}))
+        .collect();
+    page(
+        &format!("Campaign {}", spec.name),
+        &h,
+        Value::Array(charts),
+        &rerun,
+    )
+}
 
-    // Sensitivity: the ranking, and the top few plotted.
+/// Sensitivity: every parameter ranked (table), the top [`TOP_PLOTS`] plotted.
+fn sensitivity_section(
+    h: &mut String,
+    charts: &mut Vec<Chart>,
+    spec: &CampaignSpec,
+    summary: &Summary,
+    records: &[RunRecord],
+    top: &Top,
+) {
     h.push_str("<section id=sensitivity><h2>Sensitivity: which parameters drive failure and the key metrics</h2>");
     if summary.sensitivity.is_empty() {
         h.push_str("<p>No dispersed parameters.</p>");
@@ -1041,25 +1101,42 @@ pub fn render(
             let Some(k) = targets.iter().position(|t| *t == inf.parameter) else {
                 continue;
             };
-            let c = sensitivity_chart(spec, records, k, inf, &plot_metric(spec, inf), &top);
+            let c = sensitivity_chart(spec, records, k, inf, &plot_metric(spec, inf), top);
             let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
             charts.push(c);
         }
         h.push_str("</div>");
     }
     h.push_str("</section>");
+}
 
+/// Distributions: the empirical CDF of each key metric.
+fn distributions_section(
+    h: &mut String,
+    charts: &mut Vec<Chart>,
+    spec: &CampaignSpec,
+    records: &[RunRecord],
+    top: &Top,
+) {
     h.push_str(
         "<section id=distributions><h2>Distributions of the key metrics</h2><div class=grid>",
     );
     for (n, m) in spec.report.metrics.iter().enumerate() {
-        let c = cdf_chart(spec, records, m, n, &top);
+        let c = cdf_chart(spec, records, m, n, top);
         let _ = write!(h, "<div class=chart id=\"{}\"></div>", c.id);
         charts.push(c);
     }
     h.push_str("</div></section>");
+}
 
-    let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
+/// Time histories: percentile envelopes of every traced run, the worst overlaid.
+fn time_histories_section(
+    h: &mut String,
+    charts: &mut Vec<Chart>,
+    summary: &Summary,
+    records: &[RunRecord],
+    traces: Option<&TraceSet>,
+) {
     h.push_str("<section id=time-histories><h2>Time histories of every run</h2>");
     match traces {
         Some(t) if !t.runs.is_empty() => {
@@ -1087,9 +1164,17 @@ pub fn render(
         _ => h.push_str("<p>No trace store (<code>traces.bin</code>) in this directory: it was written by an older version.</p>"),
     }
     h.push_str("</section>");
+}
 
-    // Worst runs that flew: the retained runs.
-    let rerun = rerun_prefix(dir);
+/// The worst runs that flew: the retained runs, their files and rerun commands.
+fn worst_runs_section(
+    h: &mut String,
+    dir: &Path,
+    summary: &Summary,
+    records: &[RunRecord],
+    rerun: &str,
+) {
+    let by_index: BTreeMap<u64, &RunRecord> = records.iter().map(|r| (r.index, r)).collect();
     let _ = write!(
         h,
         "<section id=worst-runs><h2>Worst runs that flew (by {})</h2><p>The runs listed are the runs retained in <code>mcap/</code>. Rerun one from any directory with the command shown; <code>campaign rerun DIR</code> checks that it reproduces its journalled record bit for bit.</p><table><tr><th>index</th><th>value</th><th class=s>status</th><th class=s>reason / failed criteria</th><th class=s>dispersed values</th><th class=s>retained files</th><th class=s>rerun</th></tr>",
@@ -1122,20 +1207,23 @@ pub fn render(
             "<tr{cls}><td>{}</td><td>{}</td><td class=s>{}</td><td class=s>{}</td><td class=s><details><summary>{} values</summary>{values}</details></td><td class=s>{links}</td><td class=s><code>{} --index {}</code></td></tr>",
             w.index,
             fmt_num(w.value),
-            esc(&w.status),
+            esc(w.status.as_str()),
             esc(&w.reason),
             w.values.len(),
-            esc(&rerun),
+            esc(rerun),
             w.index
         );
     }
     h.push_str("</table></section>");
+}
 
+/// The statistics and saturation tables.
+fn statistics_section(h: &mut String, spec: &CampaignSpec, summary: &Summary) {
     h.push_str("<section id=statistics><h2>Key metrics (completed runs)</h2><table>");
     h.push_str(STATS_HEADER);
     for m in &spec.report.metrics {
         if let Some(d) = summary.metrics.get(&m.name()) {
-            stats_row(&mut h, &m.name(), d);
+            stats_row(h, &m.name(), d);
         }
     }
     h.push_str("</table>");
@@ -1158,20 +1246,10 @@ pub fn render(
     h.push_str(STATS_HEADER);
     for m in Metric::all() {
         if let Some(d) = summary.metrics.get(&m.name()) {
-            stats_row(&mut h, &m.name(), d);
+            stats_row(h, &m.name(), d);
         }
     }
     h.push_str("</table></details></section>");
-    let charts: Vec<Value> = charts
-        .into_iter()
-        .map(|c| json!({"id": c.id, "kind": c.kind, "option": c.option}))
-        .collect();
-    page(
-        &format!("Campaign {}", spec.name),
-        &h,
-        Value::Array(charts),
-        &rerun,
-    )
 }
 
 /// Write `report.html` into the campaign directory `dir` (reading its trace store), and the
@@ -1189,9 +1267,9 @@ pub fn write_report(
     }
     let html = render(dir, spec, summary, records, traces.as_ref(), verdict);
     if let Some(v) = verdict {
-        write_atomic(&dir.join(VERDICT), v.to_json().as_bytes())?;
+        write_owned(&dir.join(VERDICT), v.to_json().as_bytes())?;
     }
-    write_atomic(&dir.join(REPORT), html.as_bytes())
+    write_owned(&dir.join(REPORT), html.as_bytes())
 }
 
 /// `campaign report DIR [--baseline BASE]`: the report of a campaign directory written again
@@ -1201,7 +1279,7 @@ pub fn regenerate(
     baseline: Option<&Path>,
 ) -> Result<(Summary, Option<Verdict>), CampaignError> {
     let verdict = baseline
-        .map(|b| super::compare::compare(dir, b))
+        .map(|b| crate::compare::compare(dir, b))
         .transpose()?;
     let d = CampaignDir::open(dir)?;
     let m = &d.manifest;

@@ -16,9 +16,9 @@
 //! killed process leaves at most a torn last record (cut off on resume) or a run traced
 //! twice (identical, the first is used); a run without a trace is counted, not invented.
 
-use super::output::{write_atomic_with, TRACES};
-use super::record::LimitedSink;
-use super::{io_err, CampaignError};
+use crate::output::{write_owned_with, TRACES};
+use crate::record::LimitedSink;
+use crate::{io_err, CampaignError};
 use flightbench_core::model::airframe::N_ACT;
 use flightbench_core::sim::closed_loop::Frame;
 use flightbench_core::sim::runner::Sink;
@@ -249,7 +249,7 @@ impl TraceWriter {
         let path = dir.join(TRACES);
         if !path.exists() {
             let bytes = header.bytes();
-            write_atomic_with(&path, |w| w.write_all(&bytes))?;
+            write_owned_with(&path, |w| w.write_all(&bytes))?;
         }
         let mut file = OpenOptions::new()
             .read(true)
@@ -283,7 +283,10 @@ impl TraceWriter {
         if values.len() != n {
             return Err(io_err(
                 &self.path,
-                format!("trace of run {index} has {} values, not {n}", values.len()),
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("trace of run {index} has {} values, not {n}", values.len()),
+                ),
             ));
         }
         let mut b = Vec::with_capacity(self.header.record_len());
@@ -344,7 +347,7 @@ impl TraceSet {
     /// Write the set as a fresh store (sorted by index), atomically (used by merge).
     pub fn write(&self, dir: &Path) -> Result<(), CampaignError> {
         let head = self.header.bytes();
-        write_atomic_with(&dir.join(TRACES), |w| {
+        write_owned_with(&dir.join(TRACES), |w| {
             w.write_all(&head)?;
             for (i, v) in &self.runs {
                 w.write_all(&i.to_le_bytes())?;
@@ -404,7 +407,7 @@ pub fn envelope(
         col.sort_by(f64::total_cmp);
         alive[k] = col.len();
         for (j, q) in qs.iter().enumerate() {
-            if let Some(v) = super::stats::quantile_sorted(&col, *q) {
+            if let Some(v) = crate::stats::quantile_sorted(&col, *q) {
                 out[j][k] = v;
             }
         }

@@ -8,12 +8,12 @@
 //! the built closed loop actually uses, independently of [`Target::apply`], for tests.
 //!
 //! Every draw is an inverse-CDF transform of one uniform per dispersion, taken from the run's
-//! ChaCha stream at a word position derived from the target path (see [`super::seed`]): the
+//! ChaCha stream at a word position derived from the target path (see [`crate::seed`]): the
 //! draw of a target depends only on (campaign seed, run index, target path), not on the other
 //! dispersions or their order.
 
-use super::seed::RunRng;
-use super::stats::{normal_cdf, normal_quantile, normal_sf};
+use crate::seed::RunRng;
+use crate::stats::{normal_cdf, normal_quantile, normal_sf};
 use flightbench_core::model::aerodynamics::AeroModel;
 use flightbench_core::model::airframe::{ACTUATOR_NAMES, N_ACT};
 use flightbench_core::model::plant::idx;

@@ -2,10 +2,10 @@
 //! the function that produces it ([`run_one`], the single-run path with a dispersion applied),
 //! and its CSV row.
 
-use super::dispersion::Target;
-use super::metric::Metric;
-use super::seed::RunRng;
-use super::spec::Campaign;
+use crate::dispersion::Target;
+use crate::metric::Metric;
+use crate::seed::RunRng;
+use crate::spec::Campaign;
 use flightbench_core::metrics::MetricReport;
 use flightbench_core::sim::runner::{run_built, RunResult, Sink};
 use flightbench_core::sim::scenario::Scenario;
@@ -26,15 +26,55 @@ pub enum RunStatus {
     Invalid { reason: String },
 }
 
+/// How a run ended, without the details: the `status` word of the CSV, the summary's worst
+/// runs and the search's evaluations (`"completed"`, `"diverged"`, `"budget"`, `"invalid"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusKind {
+    Completed,
+    Diverged,
+    Budget,
+    Invalid,
+}
+
+impl StatusKind {
+    /// The word as written.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StatusKind::Completed => "completed",
+            StatusKind::Diverged => "diverged",
+            StatusKind::Budget => "budget",
+            StatusKind::Invalid => "invalid",
+        }
+    }
+}
+
+impl std::fmt::Display for StatusKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl PartialEq<&str> for StatusKind {
+    fn eq(&self, other: &&str) -> bool {
+        self.as_str() == *other
+    }
+}
+
 impl RunStatus {
+    /// How the run ended, without the details.
+    pub fn kind(&self) -> StatusKind {
+        match self {
+            RunStatus::Completed => StatusKind::Completed,
+            RunStatus::Diverged { .. } => StatusKind::Diverged,
+            RunStatus::Budget { .. } => StatusKind::Budget,
+            RunStatus::Invalid { .. } => StatusKind::Invalid,
+        }
+    }
+
     /// The CSV `status` word.
     pub fn word(&self) -> &'static str {
-        match self {
-            RunStatus::Completed => "completed",
-            RunStatus::Diverged { .. } => "diverged",
-            RunStatus::Budget { .. } => "budget",
-            RunStatus::Invalid { .. } => "invalid",
-        }
+        self.kind().as_str()
     }
 
     /// Human-readable reason ("" when completed).
@@ -238,7 +278,7 @@ fn fly(
 }
 
 /// The first non-finite metric of a report, by name.
-pub fn non_finite_metric(r: &RunRecord) -> Option<(String, f64)> {
+pub(crate) fn non_finite_metric(r: &RunRecord) -> Option<(String, f64)> {
     Metric::all().into_iter().find_map(|m| {
         r.metric(&m)
             .filter(|v| !v.is_finite())
@@ -264,7 +304,7 @@ pub fn invalidate_non_finite(record: &mut RunRecord) {
 }
 
 /// The `runs.csv` header for these dispersed targets.
-pub fn csv_header(targets: &[Target]) -> String {
+pub(crate) fn csv_header(targets: &[Target]) -> String {
     let mut cols: Vec<String> = [
         "index",
         "seed",
@@ -293,7 +333,7 @@ fn csv_field(s: &str) -> String {
 
 /// One CSV row. Numbers are written in Rust's shortest round-trip form (exact); an empty cell
 /// is "never" or "not available".
-pub fn csv_row(r: &RunRecord) -> String {
+pub(crate) fn csv_row(r: &RunRecord) -> String {
     let mut cols = vec![
         r.index.to_string(),
         r.seed.to_string(),

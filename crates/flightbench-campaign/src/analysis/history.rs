@@ -1,21 +1,19 @@
 //! `campaign history DIR…`: the nightly campaigns side by side — per night the failure rate,
 //! the divergence rate and the p50/p95 of every verdict metric (a run that did not complete
-//! counts as the worst value, as in [`super::compare`]) — with each night judged against the
+//! counts as the worst value, as in [`crate::compare`]) — with each night judged against the
 //! night before it by the campaign verdict; the nights whose verdict is a regression are
 //! marked. Written as `history.json` data and a self-contained `history.html` page.
 
-use super::compare::{compare, oriented, Verdict};
-use super::directory::CampaignDir;
-use super::metric::Metric;
-use super::record::{RunRecord, RunStatus};
-use super::report::{label, num, page};
-use super::stats::quantile_sorted;
-use super::CampaignError;
+use crate::compare::{compare, oriented, Verdict};
+use crate::directory::CampaignDir;
+use crate::metric::Metric;
+use crate::record::{RunRecord, RunStatus};
+use crate::stats::quantile_sorted;
+use crate::CampaignError;
 use serde::Serialize;
-use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::fmt::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A metric's percentiles on one night (`None`: the worst value, e.g. more than 5 % diverged).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -120,7 +118,7 @@ pub fn history(dirs: &[PathBuf]) -> Result<History, CampaignError> {
 
 impl History {
     pub fn to_json(&self) -> String {
-        super::output::pretty_json(self)
+        crate::output::pretty_json(self)
     }
 
     /// The nights whose verdict against the night before is a regression.
@@ -174,115 +172,4 @@ impl History {
         }
         m
     }
-
-    /// The page: the failure rate and each metric's p50/p95 night by night, regression nights
-    /// marked in red.
-    pub fn to_html(&self) -> String {
-        let labels: Vec<&str> = self.nights.iter().map(|n| n.label.as_str()).collect();
-        let marks: Vec<Value> = self
-            .nights
-            .iter()
-            .filter(|n| n.regression == Some(true))
-            .map(|n| json!({"xAxis": n.label, "label": {"formatter": "regression", "fontSize": 10, "color": "#c62828"},
-                            "lineStyle": {"color": "#c62828", "type": "solid", "width": 2}}))
-            .collect();
-        let chart = |id: String, title: &str, yname: &str, series: Vec<(String, Vec<Value>)>| {
-            let s: Vec<Value> = series
-                .into_iter()
-                .enumerate()
-                .map(|(i, (name, data))| {
-                    let mut v = json!({"name": name, "type": "line", "data": data, "symbolSize": 7,
-                                       "connectNulls": false});
-                    if i == 0 {
-                        v["markLine"] = json!({"symbol": "none", "silent": true, "data": marks});
-                    }
-                    v
-                })
-                .collect();
-            json!({"id": id, "kind": "history", "option": {
-                "animation": false,
-                "title": {"text": title, "subtext": "red lines: nights whose verdict against the night before is a regression; a gap: the percentile is the worst value (runs diverged)", "left": "center", "textStyle": {"fontSize": 13}, "subtextStyle": {"fontSize": 10}},
-                "tooltip": {"trigger": "axis", "confine": true},
-                "legend": {"bottom": 0},
-                "grid": {"left": 70, "right": 40, "top": 62, "bottom": 60},
-                "xAxis": {"type": "category", "data": labels, "name": "night", "nameLocation": "middle", "nameGap": 28, "axisLabel": {"fontSize": 10}},
-                "yAxis": {"type": "value", "name": yname, "nameLocation": "middle", "nameGap": 48, "scale": true},
-                "series": s,
-            }})
-        };
-        let pct = |f: &dyn Fn(&Night) -> f64| -> Vec<Value> {
-            self.nights.iter().map(|n| num(100.0 * f(n))).collect()
-        };
-        let mut charts = vec![chart(
-            "history-failure".into(),
-            "Failure rate night by night",
-            "runs [%]",
-            vec![
-                ("failed [%]".into(), pct(&|n| n.failure_rate)),
-                ("diverged [%]".into(), pct(&|n| n.diverged_rate)),
-            ],
-        )];
-        for (k, name) in self.metrics.iter().enumerate() {
-            let get = |p95: bool| -> Vec<Value> {
-                self.nights
-                    .iter()
-                    .map(|n| {
-                        n.metrics
-                            .get(name)
-                            .and_then(|q| if p95 { q.p95 } else { q.p50 })
-                            .map_or(Value::Null, num)
-                    })
-                    .collect()
-            };
-            charts.push(chart(
-                format!("history-{k}"),
-                &format!("{name}: p50 and p95"),
-                &label(name),
-                vec![("p50".into(), get(false)), ("p95".into(), get(true))],
-            ));
-        }
-        let mut body = String::from("<h1>Campaign history</h1><section id=history-summary>");
-        let reg = self.regressions();
-        let _ = write!(
-            body,
-            "<p class=\"verdict {}\">{} nights; {} marked as a regression{}.</p><p class=note><span id=render-status>charts not rendered (script disabled)</span></p>",
-            if reg.is_empty() { "ok" } else { "fail" },
-            self.nights.len(),
-            reg.len(),
-            if reg.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    ": {}",
-                    reg.iter()
-                        .map(|n| super::report::esc(&n.label))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            }
-        );
-        body.push_str("</section><section id=history-charts><div class=grid>");
-        for c in &charts {
-            let _ = write!(
-                body,
-                "<div class=chart id=\"{}\"></div>",
-                c["id"].as_str().unwrap_or("")
-            );
-        }
-        body.push_str("</div></section>");
-        page(
-            "Campaign history",
-            &body,
-            Value::Array(charts),
-            "flightbench campaign rerun",
-        )
-    }
-}
-
-/// Write `history.html` (and `history.json` beside it) for `dirs` to `out`.
-pub fn write_history(dirs: &[PathBuf], out: &Path) -> Result<History, CampaignError> {
-    let h = history(dirs)?;
-    super::output::write_atomic(out, h.to_html().as_bytes())?;
-    super::output::write_atomic(&out.with_extension("json"), h.to_json().as_bytes())?;
-    Ok(h)
 }

@@ -1,0 +1,11 @@
+//! What the runs say, as data: statistics ([`stats`]), the summary ([`summary`]), the failure
+//! taxonomy ([`taxonomy`]), the sensitivity ranking ([`sensitivity`]), the verdict against a
+//! baseline ([`compare`]) and the nights side by side ([`history`]). Nothing here renders
+//! HTML; the pages are [`crate::report`]'s.
+
+pub mod compare;
+pub mod history;
+pub mod sensitivity;
+pub mod stats;
+pub mod summary;
+pub mod taxonomy;
