@@ -359,7 +359,8 @@ mod tests {
         assert_eq!(code(stopped.into(), &[]), 143);
         let io = CampaignError::Io {
             path: "d".into(),
-            message: "full".into(),
+            doing: None,
+            source: std::io::Error::from(std::io::ErrorKind::StorageFull),
         };
         assert_eq!(code(io.into(), &[]), 1);
         let trim = TrimError::InvalidRequest {
