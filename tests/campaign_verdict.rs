@@ -47,7 +47,9 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
     let degraded = Campaign::from_toml_str("degraded.toml", &text, None).unwrap();
     let cur = fresh_dir("verdict/degraded");
     run_into(&degraded, &cur, 2);
-    let json_out = cur.join("verdict.json");
+    // A user-named output lies outside the campaign directories (their files are protected).
+    let json_out = cur.with_file_name("degraded-verdict.json");
+    let _ = std::fs::remove_file(&json_out);
     let o = flightbench(&[
         "campaign",
         "compare",
@@ -78,7 +80,11 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
     // Bad directories are usage errors.
     let o = flightbench(&["campaign", "compare", "/nonexistent", "--baseline", b]);
     assert_eq!(o.status.code(), Some(2));
-    // An output that cannot be written is a usage error too, never exit 1 (a regression).
+    // An output that cannot be written is a usage error too, never exit 1 (a regression):
+    // its parent is a regular file, so no directory can be made for it (whoever runs this).
+    let not_a_dir = cur.with_file_name("not-a-directory");
+    std::fs::write(&not_a_dir, "a file").unwrap();
+    let unwritable = not_a_dir.join("verdict.md");
     let o = flightbench(&[
         "campaign",
         "compare",
@@ -86,12 +92,12 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
         "--baseline",
         b,
         "--markdown-out",
-        "/nonexistent/verdict.md",
+        unwritable.to_str().unwrap(),
     ]);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("/nonexistent/verdict.md: cannot write"),
+        err.contains(&format!("{}: cannot write", not_a_dir.display())),
         "{err}"
     );
 }
