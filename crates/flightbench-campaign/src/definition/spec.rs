@@ -233,7 +233,7 @@ pub struct CampaignSpec {
     /// Number of runs N (indices 0..N).
     pub runs: u64,
     pub seed: u64,
-    /// Step budget per run in simulated time [s] (default: the scenario's duration). A run
+    /// Step budget per run in simulated time \[s\] (default: the scenario's duration). A run
     /// cut by the budget is a failure.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_sim_time_s: Option<f64>,

@@ -1,6 +1,6 @@
 //! Retention: the full record of selected runs in `mcap/`.
 //!
-//! Which runs are kept is [`crate::summary::select_retained`] (`all`, `failed`,
+//! Which runs are kept is decided in [`crate::summary`] (`all`, `failed`,
 //! `worst-k by METRIC`, `none`). How a kept run is written is a [`Retainer`]: it makes one
 //! [`RetainedRun`] per run, which observes every frame of the (re-)run as a sink and is then
 //! finished with the run's result. Because a run is a pure function of (spec, index), a run

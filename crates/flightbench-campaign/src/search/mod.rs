@@ -16,7 +16,7 @@
 //! Output directory: `search-settings.json` (what the search is: campaign hash, objective,
 //! budget, seeds, bounds — a directory holding another search is refused),
 //! `evaluations.jsonl` ([`journal`], the memo that makes a killed search resumable),
-//! `search.json`, `worst.scenario.toml`, `worst.mcap`, `report.html` ([`page`]) and, when
+//! `search.json`, `worst.scenario.toml`, `worst.mcap`, `report.html` ([`crate::report::search_page`]) and, when
 //! the input is a spec, `campaign/` (the campaign it flies first).
 
 pub mod journal;

@@ -231,15 +231,15 @@ pub struct Timing {
     pub threads: usize,
     pub wall_s: f64,
     pub runs_per_s: f64,
-    /// Sum of the runs' integration wall times [s].
+    /// Sum of the runs' integration wall times \[s\].
     pub sim_wall_s: f64,
-    /// Peak resident memory of the process [MB] (Linux VmHWM), if known.
+    /// Peak resident memory of the process \[MB\] (Linux VmHWM), if known.
     pub peak_rss_mb: Option<f64>,
-    /// Wall time of writing the tables [s] (after the runs; the report, written after the
+    /// Wall time of writing the tables \[s\] (after the runs; the report, written after the
     /// manifest, is not counted).
     #[serde(default)]
     pub tables_wall_s: f64,
-    /// Wall time of retention [s]: the selected runs flown again with the recorder attached.
+    /// Wall time of retention \[s\]: the selected runs flown again with the recorder attached.
     #[serde(default)]
     pub retain_wall_s: f64,
 }

@@ -106,7 +106,7 @@ pub struct RunRecord {
     pub failed_criteria: Vec<String>,
     /// Completed integration steps.
     pub steps: u64,
-    /// Wall time of the integration [s] (informative; not in `runs.csv` or the summary).
+    /// Wall time of the integration \[s\] (informative; not in `runs.csv` or the summary).
     #[serde(default)]
     pub wall_s: f64,
 }
