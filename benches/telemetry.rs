@@ -28,25 +28,12 @@ fn telemetry_benches(c: &mut Criterion) {
     let threaded = McapOptions::default();
     let single = threaded.single_threaded();
     // zstd level 1 as zstd sets it (6-byte minimum match, 2^13 hash table).
-    let plain_level1 = McapOptions {
-        zstd_min_match: 0,
-        zstd_hash_log: 0,
-        ..threaded
-    };
-    let level3 = McapOptions {
-        compression_level: 3,
-        ..plain_level1
-    };
+    let plain_level1 = threaded.with_zstd_parameters(0, 0);
+    let level3 = plain_level1.with_compression_level(3);
     // The chunk size before 512 KiB: chunks larger than zstd's level-1 window.
-    let large_chunks = McapOptions {
-        chunk_size: 4 << 20,
-        ..threaded
-    };
+    let large_chunks = threaded.with_chunk_size(4 << 20);
     // The opt-in decimated log (`run --mcap-every 20`): per-step topics at 10 Hz.
-    let every20 = McapOptions {
-        log_every_steps: 20,
-        ..threaded
-    };
+    let every20 = threaded.with_log_every_steps(20);
     for (what, options) in [
         ("default", threaded),
         ("zstd level 1 as zstd sets it", plain_level1),

@@ -142,10 +142,7 @@ fn a_full_fixed_size_output_is_an_error_and_an_absurd_chunk_size_is_refused() {
         assert!(err.contains("<MCAP output>"), "{err}");
         assert!(err.contains("accepts no more bytes"), "{err}");
     }
-    let options = McapOptions {
-        chunk_size: u64::MAX,
-        ..McapOptions::default()
-    };
+    let options = McapOptions::default().with_chunk_size(u64::MAX);
     let err = McapSink::new(std::io::Cursor::new(Vec::new()), &sc, &prov, options)
         .err()
         .expect("refused")
@@ -238,7 +235,8 @@ fn a_killed_writers_file_is_recovered_to_a_valid_prefix_of_the_same_run() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let partial = d.join(format!("long.mcap.{}.partial", child.id()));
+    // The output rule's temporary beside the target.
+    let partial = d.join(format!(".long.mcap.tmp-{}", child.id()));
     // Past four chunks (512 KiB each, about 340 KiB compressed), then SIGKILL.
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
@@ -384,8 +382,8 @@ fn a_file_cut_at_any_byte_recovers_every_complete_record_without_panic() {
         offsets.len()
     );
 
-    // Through the binary: inspect exits 1 with a warning, export warns and works, recover
-    // writes a valid file whose count grows with the cut.
+    // Through the binary: inspect exits 1 with a warning, export warns and works (with
+    // --allow-incomplete), recover writes a valid file whose count grows with the cut.
     let d = dir().join("cuts");
     std::fs::create_dir_all(&d).unwrap();
     let mut last = 0;
@@ -406,6 +404,7 @@ fn a_file_cut_at_any_byte_recovers_every_complete_record_without_panic() {
             "/plant/state.alpha_deg",
             "--csv",
             s(&csv),
+            "--allow-incomplete",
         ]);
         assert_no_panic("export", &err);
         let mut v = Counting(0);
@@ -528,10 +527,7 @@ fn zero_crcs_are_reported_as_not_computed_never_as_validated() {
 /// (not the decompressor first).
 fn uncompressed_file() -> Vec<u8> {
     let sc = Scenario::load("herbst-case1", &["duration_s=2".to_string()]).unwrap();
-    let options = McapOptions {
-        compress: false,
-        ..McapOptions::default()
-    };
+    let options = McapOptions::default().with_compress(false);
     let mut sink = McapSink::new(
         std::io::Cursor::new(Vec::new()),
         &sc,

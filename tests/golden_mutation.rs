@@ -10,9 +10,7 @@ use flightbench::sim::scenario::Scenario;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const WHAT_IF: CheckOptions = CheckOptions {
-    ignore_config_change: true,
-};
+const WHAT_IF: CheckOptions = CheckOptions::what_if();
 
 fn record(name: &str, overrides: &[&str]) -> Recording {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();

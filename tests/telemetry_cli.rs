@@ -281,9 +281,10 @@ fn truncated_files_are_listed_as_far_as_readable_and_exported_with_a_warning() {
             err.contains(&format!("flightbench recover {} OUT", s(&path))),
             "{name}: {err}"
         );
-        // export: the recovered messages, with a warning (nothing to export before a chunk).
+        // export: the recovered messages, with a warning (nothing to export before a chunk);
+        // exit 0 only with --allow-incomplete.
         let csv = dir().join(format!("truncated-{name}.csv"));
-        let o = flightbench(&[
+        let args = [
             "export",
             s(&path),
             "--paths",
@@ -291,7 +292,8 @@ fn truncated_files_are_listed_as_far_as_readable_and_exported_with_a_warning() {
             "--csv",
             s(&csv),
             "--force",
-        ]);
+        ];
+        let o = flightbench(&[&args[..], &["--allow-incomplete"]].concat());
         let err = text(&o.stderr);
         assert!(!err.contains("panicked"), "{name}: {err}");
         assert!(
@@ -302,6 +304,16 @@ fn truncated_files_are_listed_as_far_as_readable_and_exported_with_a_warning() {
             assert_eq!(o.status.code(), Some(0), "{name}: {err}");
             let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
             assert!(rows > 1, "{name}: {rows} lines");
+            let _ = std::fs::remove_file(&csv);
+            let o = flightbench(&args);
+            let err = text(&o.stderr);
+            assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+            assert!(err.contains("--allow-incomplete"), "{name}: {err}");
+            let again = std::fs::read_to_string(&csv).unwrap().lines().count();
+            assert_eq!(
+                again, rows,
+                "{name}: the recovered rows are written either way"
+            );
         } else {
             assert_eq!(o.status.code(), Some(1), "{name}: {err}");
             assert!(err.contains("unknown topic"), "{name}: {err}");
@@ -414,4 +426,99 @@ fn mcap_every_writes_a_decimated_file_and_refuses_zero() {
     );
     let o = flightbench(&["run", "herbst-case1", "--mcap-every", "20"]);
     assert_eq!(o.status.code(), Some(2), "--mcap-every needs --mcap");
+}
+
+#[test]
+fn export_of_a_cut_file_writes_what_was_recovered_and_exits_1_unless_allowed() {
+    let bytes = std::fs::read(herbst_file()).unwrap();
+    let cut = dir().join("cut-for-export.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let csv = dir().join("cut-for-export.csv");
+    let _ = std::fs::remove_file(&csv);
+    let args = [
+        "export",
+        s(&cut),
+        "--paths",
+        "/plant/state.alpha_deg",
+        "--csv",
+        s(&csv),
+    ];
+    let o = flightbench(&args);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    // The message says how many messages were recovered.
+    let recovered = flightbench::telemetry::read::scan_file(
+        &cut,
+        flightbench::telemetry::read::Mode::Recover,
+        &mut flightbench::telemetry::read::Count,
+    )
+    .unwrap()
+    .message_count;
+    assert!(
+        err.contains(&format!(
+            "only the {recovered} messages recovered were exported"
+        )),
+        "{err}"
+    );
+    assert!(err.contains("--allow-incomplete"), "{err}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert!(
+        rows.starts_with("log_time_ns,t_s,/plant/state.alpha_deg\n"),
+        "{rows}"
+    );
+    let n = rows.lines().count();
+    assert!(n > 1 && n < 6002, "a prefix of the run: {n} lines");
+
+    let o = flightbench(&[&args[..], &["--force", "--allow-incomplete"]].concat());
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("warning: "), "{err}");
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), rows);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_special_file_is_written_in_place_or_refused_clearly() {
+    use std::os::unix::fs::FileTypeExt;
+    let null = Path::new("/dev/null");
+    let still_null = || {
+        assert!(std::fs::metadata(null)
+            .unwrap()
+            .file_type()
+            .is_char_device());
+    };
+    // The MCAP writer never seeks: `run --mcap` streams into a character device (`run` checks
+    // its target itself first, where an existing path needs --force).
+    let o = flightbench(&[
+        "run",
+        "herbst-case1",
+        "--set",
+        "duration_s=1",
+        "--mcap",
+        "/dev/null",
+        "--force",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    still_null();
+    // CSV export streams too.
+    let o = flightbench(&[
+        "export",
+        s(herbst_file()),
+        "--paths",
+        "/plant/state.alpha_deg",
+        "--csv",
+        "/dev/null",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    still_null();
+    // recover seeks in its output and reads it back: refused, naming the file.
+    let o = flightbench(&["recover", s(herbst_file()), "/dev/null"]);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("/dev/null: a character device") && err.contains("name a regular file"),
+        "{err}"
+    );
+    still_null();
 }

@@ -668,10 +668,7 @@ fn full_and_decimated(
     let sc = Scenario::load(name, &overrides).expect("scenario");
     let prov = Provenance::of_scenario(&sc);
     let sink = |log_every_steps| {
-        let options = McapOptions {
-            log_every_steps,
-            ..McapOptions::default()
-        };
+        let options = McapOptions::default().with_log_every_steps(log_every_steps);
         McapSink::new(Cursor::new(Vec::new()), &sc, &prov, options).expect("sink")
     };
     let (mut full, mut decimated) = (sink(1), sink(every));
@@ -754,10 +751,7 @@ fn a_decimated_log_of_a_diverging_run_ends_with_the_last_sample() {
 #[test]
 fn a_zero_log_rate_is_refused() {
     let sc = Scenario::load("herbst-case1", &[]).unwrap();
-    let options = McapOptions {
-        log_every_steps: 0,
-        ..McapOptions::default()
-    };
+    let options = McapOptions::default().with_log_every_steps(0);
     let e = McapSink::new(
         std::io::Cursor::new(Vec::new()),
         &sc,
@@ -793,11 +787,9 @@ fn chunks_compressed_on_a_second_thread_are_the_same_bytes() {
     ] {
         let sc = Scenario::load(name, &overrides).expect("scenario");
         let prov = Provenance::of_scenario(&sc);
-        let options = McapOptions {
-            chunk_size,
-            compress,
-            ..McapOptions::default()
-        };
+        let options = McapOptions::default()
+            .with_chunk_size(chunk_size)
+            .with_compress(compress);
         assert!(
             options.compression_thread,
             "the default compresses on a second thread"

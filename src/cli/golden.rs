@@ -71,9 +71,7 @@ fn check(args: &GoldenArgs) -> anyhow::Result<i32> {
     };
     let dir = args.dir.clone().unwrap_or_else(golden::default_dir);
     let diff_root = args.diff_dir.clone().unwrap_or_else(golden::diff_root);
-    let options = CheckOptions {
-        ignore_config_change: !args.overrides.is_empty(),
-    };
+    let options = CheckOptions::default().with_ignore_config_change(!args.overrides.is_empty());
     let mut bad_input = 0;
     match golden::audit_dir(&dir, &Scenario::builtin_names()) {
         Ok(unknown) => {

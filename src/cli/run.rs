@@ -122,10 +122,7 @@ fn mcap_sink(
         .collect();
     flightbench_io::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
-    let options = McapOptions {
-        log_every_steps: every,
-        ..McapOptions::default()
-    };
+    let options = McapOptions::default().with_log_every_steps(every);
     // The default options compress and write the chunks on a second thread.
     Ok(McapSink::create(path, force, sc, &provenance, options)?)
 }

@@ -1,9 +1,9 @@
 //! `flightbench inspect`, `flightbench export` and `flightbench recover`: reading MCAP files
 //! back. All three stream the file (memory bounded by a chunk, not by the file's length).
 
+use flightbench_io::output::{self, Target};
 use flightbench_telemetry::export::{CsvExport, MessagePath};
 use flightbench_telemetry::read::{scan_file, validate, Contents, DecodeAll, Inspection, Mode};
-use flightbench_telemetry::writer::PartialFile;
 use flightbench_telemetry::TelemetryError;
 use std::io::{BufWriter, Seek, Write};
 use std::path::PathBuf;
@@ -28,12 +28,17 @@ pub struct ExportArgs {
     /// Replace an existing CSV file (never the MCAP file read).
     #[arg(long)]
     pub force: bool,
+    /// Exit 0 also when the MCAP file is incomplete (a killed or cut file, read through
+    /// recovery): the recovered messages are exported either way, but without this flag the
+    /// command exits 1 so that a script does not take a partial table for the whole run.
+    #[arg(long)]
+    pub allow_incomplete: bool,
 }
 
 #[derive(Debug, clap::Args)]
 pub struct RecoverArgs {
-    /// A truncated or damaged MCAP file (e.g. the `NAME.PID.partial` a killed `run --mcap`
-    /// left behind).
+    /// A truncated or damaged MCAP file (e.g. the `.NAME.tmp-PID` a killed `run --mcap` left
+    /// behind).
     pub input: PathBuf,
     /// The valid, indexed MCAP file to write.
     pub output: PathBuf,
@@ -65,10 +70,7 @@ pub fn inspect(args: &InspectArgs) -> anyhow::Result<i32> {
         return Err(e.into());
     }
     if c.complete() {
-        validate(&c).map_err(|what| TelemetryError::Incomplete {
-            path: c.path.clone(),
-            what,
-        })?;
+        validate(&c)?;
     }
     let text = Inspection {
         contents: &c,
@@ -127,7 +129,8 @@ impl Write for Stdout {
 }
 
 /// Chosen message paths to CSV, streamed; nothing is written unless every path resolves. A
-/// truncated file's recovered messages are exported, with a warning.
+/// truncated file's recovered messages are exported, with a message saying how many; the
+/// command then exits 1 unless `--allow-incomplete`.
 pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     let paths = args
         .paths
@@ -138,11 +141,12 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
     if paths.is_empty() {
         anyhow::bail!("--paths names no message path");
     }
+    // Said as soon as the file is read, before the rows are finished (which may fail).
     let warn = |c: &Contents| {
         if !c.complete() {
             eprintln!(
-                "warning: {}; exported the {} messages recovered before byte {} (`flightbench \
-                 recover {} OUT` writes a valid file)",
+                "warning: {}; exporting the {} messages recovered before byte {} \
+                 (`flightbench recover {} OUT` writes a valid file)",
                 incomplete(c),
                 c.message_count,
                 c.used_bytes,
@@ -154,10 +158,13 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
         let c = scan_file(&args.path, Mode::Recover, export)?;
         match c.corruption() {
             Some(e) => Err(e),
-            None => Ok(c),
+            None => {
+                warn(&c);
+                Ok(c)
+            }
         }
     };
-    if args.csv.as_os_str() == "-" {
+    let (c, rows) = if args.csv.as_os_str() == "-" {
         let mut out = Stdout(std::io::stdout().lock(), false);
         let mut export = CsvExport::new(&paths, &mut out);
         let c = match scan(&mut export) {
@@ -166,21 +173,68 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
             }
             r => r?,
         };
-        warn(&c);
-        export.finish(&c)?;
+        let rows = export.finish(&c)?;
+        (c, rows)
+    } else {
+        export_to_file(args, &paths, scan)?
+    };
+    if args.csv.as_os_str() != "-" {
+        eprintln!(
+            "wrote {}: {rows} rows × {} paths",
+            args.csv.display(),
+            paths.len()
+        );
+    }
+    if c.complete() || args.allow_incomplete {
         return Ok(0);
     }
-    flightbench_io::clobber::check(&args.csv, &[&args.path], args.force)
-        .map_err(TelemetryError::from)?;
-    let (partial, file) = PartialFile::create(&args.csv, args.force)?;
+    eprintln!(
+        "error: {}: incomplete MCAP file: only the {} messages recovered were exported; pass \
+         --allow-incomplete to accept a partial export",
+        args.path.display(),
+        c.message_count
+    );
+    Ok(1)
+}
+
+/// The CSV file of `export` under the output rule: a regular file is written to a temporary
+/// and renamed over the name when complete; a special file (`/dev/null`, a FIFO) is written in
+/// place. A file not in log-time order is exported again with rows sorted in memory, which
+/// needs a regular file (the temporary is rewound).
+fn export_to_file(
+    args: &ExportArgs,
+    paths: &[MessagePath],
+    scan: impl Fn(&mut CsvExport<'_>) -> Result<Contents, TelemetryError>,
+) -> Result<(Contents, u64), TelemetryError> {
+    let inputs = [args.path.as_path()];
+    let mut out_file = output::create(
+        &args.csv,
+        Target::User {
+            force: args.force,
+            inputs: &inputs,
+        },
+    )?;
     let name = args.csv.clone();
+    let in_place = out_file.in_place();
     let result = (|| {
+        let file = out_file
+            .file()
+            .try_clone()
+            .map_err(|e| TelemetryError::io(&name, e))?;
         let mut out = BufWriter::new(file);
-        let mut export = CsvExport::new(&paths, &mut out);
-        let rows = match scan(&mut export) {
+        let mut export = CsvExport::new(paths, &mut out);
+        let done = match scan(&mut export) {
             Ok(c) => {
-                warn(&c);
-                export.finish(&c)?
+                let rows = export.finish(&c)?;
+                (c, rows)
+            }
+            Err(TelemetryError::Unordered { .. }) if in_place => {
+                return Err(TelemetryError::SpecialOutput {
+                    path: name.clone(),
+                    kind: "a special file",
+                    reason: "the MCAP file is not in log-time order, and sorting its rows \
+                             starts the CSV again, which a special file cannot be rewound for",
+                })
             }
             // Not in log-time order: start again, rows sorted in memory.
             Err(TelemetryError::Unordered { .. }) => {
@@ -188,33 +242,25 @@ pub fn export(args: &ExportArgs) -> anyhow::Result<i32> {
                 out.rewind()
                     .and_then(|()| out.get_ref().set_len(0))
                     .map_err(|e| TelemetryError::io(&name, e))?;
-                let mut export = CsvExport::sorted(&paths, &mut out);
+                let mut export = CsvExport::sorted(paths, &mut out);
                 let c = scan(&mut export)?;
-                warn(&c);
-                export.finish(&c)?
+                let rows = export.finish(&c)?;
+                (c, rows)
             }
             Err(e) => return Err(e),
         };
-        let file = out
-            .into_inner()
+        out.into_inner()
             .map_err(|e| TelemetryError::io(&name, e.into_error()))?;
-        file.sync_all().map_err(|e| TelemetryError::io(&name, e))?;
-        Ok(rows)
+        Ok(done)
     })();
-    let rows = match result {
-        Ok(x) => x,
-        Err(e) => {
-            drop(partial);
-            return Err(rename_csv_errors(e, &args.csv).into());
+    match result {
+        Ok(done) => {
+            out_file.commit()?;
+            Ok(done)
         }
-    };
-    partial.commit()?;
-    eprintln!(
-        "wrote {}: {rows} rows × {} paths",
-        args.csv.display(),
-        paths.len()
-    );
-    Ok(0)
+        // Dropping the output removes its temporary: the previous file stays as it was.
+        Err(e) => Err(rename_csv_errors(e, &args.csv)),
+    }
 }
 
 /// Errors of the CSV sink name the CSV file.

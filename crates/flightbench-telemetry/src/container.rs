@@ -16,18 +16,19 @@
 //! Channel ids are those [`Container::add_channel`] returned (the module is the sink's own;
 //! [`Container::message`] indexes by them).
 //!
-//! Errors: the output is a [`Guarded`] writer that never fails (the first I/O error is kept in
+//! Errors: the output is a `Guarded` writer that never fails (the first I/O error is kept in
 //! its `IoFault`, which the caller polls), a compression failure is recorded there too, and a
 //! compression thread that stopped is reported by [`Container::finish`] and by the next chunk
 //! handed to it.
 
-use super::writer::Guarded;
+use super::guard::Guarded;
 use std::io::Write;
 use std::sync::mpsc::{self, Receiver, Sender, SyncSender};
 use std::thread::JoinHandle;
 
-/// The eight bytes that open and close every MCAP file (major version 0).
-pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+/// The eight bytes that open and close every MCAP file (major version 0); the reader checks
+/// the same.
+pub(crate) const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// Record opcodes of the MCAP format.
 mod op {

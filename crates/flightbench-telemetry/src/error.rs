@@ -4,16 +4,30 @@
 use std::path::PathBuf;
 
 /// A telemetry problem (writing, reading, inspecting or exporting an MCAP file).
+///
+/// A variant about an I/O failure keeps the [`std::io::Error`] as its source.
+/// [`TelemetryError::is_refusal`] tells bad input (an output the rule refuses) from a failure.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum TelemetryError {
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", path.display())]
     Io {
         path: PathBuf,
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: file exists (pass --force to overwrite)")]
-    Exists { path: PathBuf },
+    /// The output rule refused the target, or writing it failed
+    /// ([`flightbench_io::output`]).
+    #[error(transparent)]
+    Output(#[from] flightbench_io::OutputError),
+    /// A special file (a device, a FIFO) named as the output of a command that must seek in
+    /// its output or read it back.
+    #[error("{}: {kind}: {reason}; name a regular file", path.display())]
+    SpecialOutput {
+        path: PathBuf,
+        kind: &'static str,
+        reason: &'static str,
+    },
     #[error("{path}: not a readable MCAP file: {source}")]
     Mcap {
         path: PathBuf,
@@ -118,10 +132,23 @@ pub enum TelemetryError {
 }
 
 impl TelemetryError {
+    /// An I/O failure on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),
             source,
+        }
+    }
+
+    /// Bad input rather than a failure to write: an output the output rule refuses (an input,
+    /// a campaign file, an existing file without `--force`, a directory, a special file that
+    /// cannot be written).
+    pub fn is_refusal(&self) -> bool {
+        match self {
+            Self::Output(o) => o.is_refusal(),
+            Self::Clobber(_) | Self::SpecialOutput { .. } => true,
+            Self::Removed { error, .. } => error.is_refusal(),
+            _ => false,
         }
     }
 }

@@ -7,16 +7,24 @@
 //!   hand-written Frame → message conversions; together the only code that touches wire types.
 //! * [`writer`] — [`McapSink`], a [`flightbench_core::sim::runner::Sink`] that writes zstd-chunked,
 //!   fully indexed files with provenance ([`provenance`]) and Foxglove extras (frame
-//!   transforms, a scene, log events).
-//!   I/O errors are errors, never panics: the file is written through a guard that keeps
-//!   the first error from it, and a failed file is removed. `container` is the MCAP writer
-//!   underneath: messages are framed into chunks on the simulating thread, and the chunks are
-//!   compressed and written on a second one.
-//! * [`live`] — the same channels streamed to the Foxglove app while a run flies (Foxglove
-//!   WebSocket protocol), paced at real time.
-//! * [`read`] — streaming, CRC-checked, panic-free reading (memory bounded by a chunk), strict
-//!   or recovering what a truncated file holds; [`export`] — message paths and CSV, streamed;
-//!   [`recover`] — a valid, indexed file from a truncated or damaged one.
+//!   transforms, a scene, log events). The file goes through the bench's output rule
+//!   ([`flightbench_io::output`]): a regular file is written beside its name and renamed into
+//!   place when complete, a special file (`/dev/null`, a FIFO) is written in place (the
+//!   writer never seeks). I/O errors are errors, never panics: the file is written through a
+//!   guard (`guard`) that keeps the first error from it, and a failed file's temporary is
+//!   removed. `container` is the MCAP writer underneath, the bench's own: messages are framed
+//!   into chunks on the simulating thread, and the chunks are compressed and written on a
+//!   second one.
+//! * `live` (behind the cargo feature `live`) — the same channels streamed to the Foxglove
+//!   app while a run flies (Foxglove WebSocket protocol), paced at real time.
+//! * [`read`] — the bench's own reader: streaming, CRC-checked, panic-free (memory bounded by a
+//!   chunk), strict or recovering what a truncated file holds (the `mcap` crate only parses
+//!   single records for it); [`export`] — message paths and CSV, streamed; [`recover`] — a
+//!   valid, indexed file from a truncated or damaged one.
+//! * [`golden`] — golden-trace regression: checked-in goldens, comparison, diff reports, bless.
+//!
+//! The crate root re-exports what a user needs: the sink and its options, reading, recovery,
+//! export and the errors.
 //!
 //! ```no_run
 //! use flightbench_core::sim::runner::run_scenario;
@@ -42,6 +50,7 @@ pub mod convert;
 pub mod error;
 pub mod export;
 pub mod golden;
+mod guard;
 #[cfg(feature = "live")]
 pub mod live;
 mod proto;
@@ -54,5 +63,9 @@ pub mod trace;
 pub mod writer;
 
 pub use error::TelemetryError;
+pub use export::{CsvExport, MessagePath};
+pub use golden::GoldenError;
 pub use provenance::Provenance;
-pub use writer::{ChannelSink, McapOptions, McapSink, RunEnd, WriteSummary};
+pub use read::{read_bytes, read_file, scan, scan_file, Contents, McapFile, Mode, Visitor};
+pub use recover::{recover, Recovery};
+pub use writer::{ChannelSink, McapOptions, McapSink, RunEnd, WithoutFile, WriteSummary};

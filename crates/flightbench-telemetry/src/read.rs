@@ -25,17 +25,17 @@
 //! Messages are decoded with the schema embedded in the file ([`prost_reflect`]), not with
 //! this build's generated types, so the reader checks what any other reader would see.
 
+use super::container::MAGIC;
 use super::error::TelemetryError;
+use flightbench_core::format::number;
 use mcap::records::{op, ChunkIndex, Record, Statistics};
 use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor};
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// MCAP magic bytes at the start and end of every file.
-pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 /// Largest record (or decompressed chunk) accepted [bytes].
-pub const RECORD_LENGTH_LIMIT: usize = 256 << 20;
+pub(crate) const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SchemaInfo {
@@ -262,6 +262,15 @@ fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
     Ok(n)
 }
 
+/// The body length in a record header (opcode, then the u64 length).
+fn record_length(head: &[u8]) -> u64 {
+    let mut len = [0u8; 8];
+    if let Some(bytes) = head.get(1..9) {
+        len.copy_from_slice(bytes);
+    }
+    u64::from_le_bytes(len)
+}
+
 fn record_name(opcode: u8) -> &'static str {
     match opcode {
         op::HEADER => "header",
@@ -346,7 +355,7 @@ pub fn scan<R: Read, V: Visitor>(
     let mut c = s.c;
     match (result, mode) {
         (Ok(()), Mode::Strict) => {
-            validate(&c).map_err(|what| TelemetryError::Incomplete { path: p(), what })?;
+            validate(&c)?;
             Ok(c)
         }
         (Ok(()), Mode::Recover) => Ok(c),
@@ -399,7 +408,7 @@ pub fn scan_file<V: Visitor>(
 }
 
 /// The file opens and starts like an MCAP file (not empty, the magic as far as it goes).
-pub fn check_start(path: &Path) -> Result<(), TelemetryError> {
+pub(crate) fn check_start(path: &Path) -> Result<(), TelemetryError> {
     let mut f = std::fs::File::open(path).map_err(|e| TelemetryError::io(path, e))?;
     let mut magic = [0u8; 8];
     let n = read_up_to(&mut f, &mut magic).map_err(|e| TelemetryError::io(path, e))?;
@@ -416,8 +425,17 @@ pub fn check_start(path: &Path) -> Result<(), TelemetryError> {
     Ok(())
 }
 
-/// The consistency of a complete file: summary statistics against the data section.
-pub fn validate(c: &Contents) -> Result<(), String> {
+/// The consistency of a complete file: summary statistics against the data section; an
+/// inconsistency is [`TelemetryError::Incomplete`] naming the file.
+pub fn validate(c: &Contents) -> Result<(), TelemetryError> {
+    consistency(c).map_err(|what| TelemetryError::Incomplete {
+        path: c.path.clone(),
+        what,
+    })
+}
+
+/// What [`validate`] finds wrong, in words.
+fn consistency(c: &Contents) -> Result<(), String> {
     if let Some(t) = &c.truncation {
         return Err(t.reason.clone());
     }
@@ -488,7 +506,7 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
                 ));
             }
             let opcode = head[0];
-            let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+            let len = record_length(&head);
             let present = self.c.file_size.saturating_sub(start + 9);
             if len > present {
                 if opcode == op::CHUNK {
@@ -518,69 +536,8 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
                 .map_err(|e| Stop::Fail(TelemetryError::io(&self.c.path, e)))?;
             self.offset = start + 9 + len;
             match opcode {
-                op::DATA_END => {
-                    let rec = mcap::parse_record(opcode, &self.body)
-                        .map_err(|e| corrupt(start, e.to_string()))?;
-                    let Record::DataEnd(d) = rec else {
-                        return Err(corrupt(start, "bad data end record"));
-                    };
-                    self.c.data_section_crc =
-                        check_crc(d.data_section_crc, self.data_hasher.clone().finalize());
-                    if let Crc::Mismatch { stored, computed } = self.c.data_section_crc {
-                        return Err(corrupt(
-                            start,
-                            format!(
-                                "data section CRC mismatch (stored {stored:#010x}, computed \
-                                 {computed:#010x})"
-                            ),
-                        ));
-                    }
-                    self.summary_hasher = Some(crc32fast::Hasher::new());
-                }
-                op::FOOTER => {
-                    let rec = mcap::parse_record(opcode, &self.body)
-                        .map_err(|e| corrupt(start, e.to_string()))?;
-                    let Record::Footer(f) = rec else {
-                        return Err(corrupt(start, "bad footer record"));
-                    };
-                    let mut h = self.summary_hasher.take().unwrap_or_default();
-                    h.update(&head);
-                    h.update(&self.body[..16.min(self.body.len())]);
-                    self.c.summary_crc = check_crc(f.summary_crc, h.finalize());
-                    if let Crc::Mismatch { stored, computed } = self.c.summary_crc {
-                        return Err(corrupt(
-                            start,
-                            format!(
-                                "summary section CRC mismatch (stored {stored:#010x}, computed \
-                                 {computed:#010x})"
-                            ),
-                        ));
-                    }
-                    self.c.used_bytes = self.offset;
-                    let mut end = [0u8; 8];
-                    let n = read_up_to(&mut self.r, &mut end).map_err(|e| self.io(e))?;
-                    if n < end.len() {
-                        return Err(Stop::Truncated(
-                            self.offset,
-                            String::from("the file ends inside the closing MCAP magic"),
-                        ));
-                    }
-                    if &end != MAGIC {
-                        return Err(corrupt(
-                            self.offset,
-                            "no closing MCAP magic after the footer",
-                        ));
-                    }
-                    let mut extra = [0u8; 1];
-                    if read_up_to(&mut self.r, &mut extra).map_err(|e| self.io(e))? > 0 {
-                        return Err(corrupt(
-                            self.offset + 8,
-                            "bytes after the closing MCAP magic",
-                        ));
-                    }
-                    self.c.used_bytes = self.offset + 8;
-                    return Ok(());
-                }
+                op::DATA_END => self.data_end(start)?,
+                op::FOOTER => return self.footer(start, &head),
                 _ => {
                     match &mut self.summary_hasher {
                         Some(h) => {
@@ -599,113 +556,93 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
         }
     }
 
+    /// The data end record in `self.body`: the data section's CRC, then the summary begins.
+    fn data_end(&mut self, start: u64) -> Result<(), Stop> {
+        let rec = mcap::parse_record(op::DATA_END, &self.body)
+            .map_err(|e| corrupt(start, e.to_string()))?;
+        let Record::DataEnd(d) = rec else {
+            return Err(corrupt(start, "bad data end record"));
+        };
+        self.c.data_section_crc =
+            check_crc(d.data_section_crc, self.data_hasher.clone().finalize());
+        if let Crc::Mismatch { stored, computed } = self.c.data_section_crc {
+            return Err(corrupt(
+                start,
+                format!(
+                    "data section CRC mismatch (stored {stored:#010x}, computed \
+                     {computed:#010x})"
+                ),
+            ));
+        }
+        self.summary_hasher = Some(crc32fast::Hasher::new());
+        Ok(())
+    }
+
+    /// The footer in `self.body` (its record header `head`): the summary CRC, the closing
+    /// magic, and nothing after it.
+    fn footer(&mut self, start: u64, head: &[u8; 9]) -> Result<(), Stop> {
+        let rec = mcap::parse_record(op::FOOTER, &self.body)
+            .map_err(|e| corrupt(start, e.to_string()))?;
+        let Record::Footer(f) = rec else {
+            return Err(corrupt(start, "bad footer record"));
+        };
+        let mut h = self.summary_hasher.take().unwrap_or_default();
+        h.update(head);
+        h.update(&self.body[..16.min(self.body.len())]);
+        self.c.summary_crc = check_crc(f.summary_crc, h.finalize());
+        if let Crc::Mismatch { stored, computed } = self.c.summary_crc {
+            return Err(corrupt(
+                start,
+                format!(
+                    "summary section CRC mismatch (stored {stored:#010x}, computed \
+                     {computed:#010x})"
+                ),
+            ));
+        }
+        self.c.used_bytes = self.offset;
+        let mut end = [0u8; 8];
+        let n = read_up_to(&mut self.r, &mut end).map_err(|e| self.io(e))?;
+        if n < end.len() {
+            return Err(Stop::Truncated(
+                self.offset,
+                String::from("the file ends inside the closing MCAP magic"),
+            ));
+        }
+        if &end != MAGIC {
+            return Err(corrupt(
+                self.offset,
+                "no closing MCAP magic after the footer",
+            ));
+        }
+        let mut extra = [0u8; 1];
+        if read_up_to(&mut self.r, &mut extra).map_err(|e| self.io(e))? > 0 {
+            return Err(corrupt(
+                self.offset + 8,
+                "bytes after the closing MCAP magic",
+            ));
+        }
+        self.c.used_bytes = self.offset + 8;
+        Ok(())
+    }
+
     /// One complete top-level record (other than data end and footer) in `self.body`.
     fn record(&mut self, start: u64, opcode: u8) -> Result<(), Stop> {
-        let rec =
-            mcap::parse_record(opcode, &self.body).map_err(|e| corrupt(start, e.to_string()))?;
+        // The body is lent out while the record (which borrows it) is used.
+        let body = std::mem::take(&mut self.body);
+        let done = self.parsed_record(start, opcode, &body);
+        self.body = body;
+        done
+    }
+
+    /// The record `opcode` with `body`, parsed and used.
+    fn parsed_record(&mut self, start: u64, opcode: u8, body: &[u8]) -> Result<(), Stop> {
+        let rec = mcap::parse_record(opcode, body).map_err(|e| corrupt(start, e.to_string()))?;
         match rec {
             Record::Header(h) => {
                 self.c.profile = h.profile;
                 self.c.library = h.library;
             }
-            Record::Chunk { header, data } => {
-                if header.uncompressed_size > RECORD_LENGTH_LIMIT as u64 {
-                    return Err(corrupt(
-                        start,
-                        format!(
-                            "chunk of {} bytes uncompressed exceeds the limit",
-                            header.uncompressed_size
-                        ),
-                    ));
-                }
-                let bytes: &[u8] = match header.compression.as_str() {
-                    "" => &data,
-                    "zstd" => {
-                        let z = match &mut self.zstd {
-                            Some(z) => z,
-                            None => self.zstd.insert(
-                                zstd::bulk::Decompressor::new()
-                                    .map_err(|e| corrupt(start, e.to_string()))?,
-                            ),
-                        };
-                        self.chunk.clear();
-                        self.chunk.reserve(header.uncompressed_size as usize);
-                        z.decompress_to_buffer(&data[..], &mut self.chunk)
-                            .map_err(|e| corrupt(start, format!("zstd chunk: {e}")))?;
-                        &self.chunk
-                    }
-                    other => {
-                        return Err(corrupt(
-                            start,
-                            format!("chunk compression `{other}` is not supported"),
-                        ))
-                    }
-                };
-                if bytes.len() as u64 != header.uncompressed_size {
-                    return Err(corrupt(
-                        start,
-                        format!(
-                            "chunk decompresses to {} bytes, its header says {}",
-                            bytes.len(),
-                            header.uncompressed_size
-                        ),
-                    ));
-                }
-                match check_crc(header.uncompressed_crc, crc32fast::hash(bytes)) {
-                    Crc::Mismatch { stored, computed } => {
-                        return Err(corrupt(
-                            start,
-                            format!(
-                                "chunk CRC mismatch (stored {stored:#010x}, computed \
-                                 {computed:#010x})"
-                            ),
-                        ))
-                    }
-                    Crc::NotComputed => self.c.chunks.crcs.not_computed += 1,
-                    _ => self.c.chunks.crcs.validated += 1,
-                }
-                self.c.chunks.count += 1;
-                let name = if header.compression.is_empty() {
-                    "none"
-                } else {
-                    header.compression.as_str()
-                };
-                let e = self
-                    .c
-                    .chunks
-                    .by_compression
-                    .entry(name.to_string())
-                    .or_default();
-                e.0 += 1;
-                e.1 += header.compressed_size;
-                e.2 += header.uncompressed_size;
-                let mut pos = 0usize;
-                while pos < bytes.len() {
-                    let at = start + pos as u64;
-                    let Some(head) = bytes.get(pos..pos + 9) else {
-                        return Err(corrupt(at, "a record header inside the chunk is cut off"));
-                    };
-                    let opcode = head[0];
-                    let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
-                    let body_start = pos + 9;
-                    let Some(body) = usize::try_from(len)
-                        .ok()
-                        .and_then(|l| bytes.get(body_start..body_start.checked_add(l)?))
-                    else {
-                        return Err(corrupt(
-                            start,
-                            format!(
-                                "a {} record inside the chunk runs past its end",
-                                record_name(opcode)
-                            ),
-                        ));
-                    };
-                    let rec = mcap::parse_record(opcode, body)
-                        .map_err(|e| corrupt(start, format!("inside the chunk: {e}")))?;
-                    content(&mut self.c, self.visitor, start, rec)?;
-                    pos = body_start + body.len();
-                }
-            }
+            Record::Chunk { header, data } => self.complete_chunk(start, &header, &data)?,
             Record::ChunkIndex(ci) => {
                 self.c.chunk_index_count += 1;
                 self.visitor.chunk_index(&ci);
@@ -714,6 +651,114 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
             Record::Statistics(st) => self.c.statistics = Some(st),
             other => content(&mut self.c, self.visitor, start, other)?,
         }
+        Ok(())
+    }
+
+    /// A complete chunk: decompressed, its size and CRC checked before any of its records is
+    /// used, then its records one by one.
+    fn complete_chunk(
+        &mut self,
+        start: u64,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+    ) -> Result<(), Stop> {
+        if header.uncompressed_size > RECORD_LENGTH_LIMIT as u64 {
+            return Err(corrupt(
+                start,
+                format!(
+                    "chunk of {} bytes uncompressed exceeds the limit",
+                    header.uncompressed_size
+                ),
+            ));
+        }
+        let bytes: &[u8] = match header.compression.as_str() {
+            "" => data,
+            "zstd" => {
+                let z = match &mut self.zstd {
+                    Some(z) => z,
+                    None => self.zstd.insert(
+                        zstd::bulk::Decompressor::new()
+                            .map_err(|e| corrupt(start, e.to_string()))?,
+                    ),
+                };
+                self.chunk.clear();
+                self.chunk.reserve(header.uncompressed_size as usize);
+                z.decompress_to_buffer(data, &mut self.chunk)
+                    .map_err(|e| corrupt(start, format!("zstd chunk: {e}")))?;
+                &self.chunk
+            }
+            other => {
+                return Err(corrupt(
+                    start,
+                    format!("chunk compression `{other}` is not supported"),
+                ))
+            }
+        };
+        if bytes.len() as u64 != header.uncompressed_size {
+            return Err(corrupt(
+                start,
+                format!(
+                    "chunk decompresses to {} bytes, its header says {}",
+                    bytes.len(),
+                    header.uncompressed_size
+                ),
+            ));
+        }
+        match check_crc(header.uncompressed_crc, crc32fast::hash(bytes)) {
+            Crc::Mismatch { stored, computed } => {
+                return Err(corrupt(
+                    start,
+                    format!(
+                        "chunk CRC mismatch (stored {stored:#010x}, computed \
+                         {computed:#010x})"
+                    ),
+                ))
+            }
+            Crc::NotComputed => self.c.chunks.crcs.not_computed += 1,
+            _ => self.c.chunks.crcs.validated += 1,
+        }
+        self.c.chunks.count += 1;
+        let name = if header.compression.is_empty() {
+            "none"
+        } else {
+            header.compression.as_str()
+        };
+        let e = self
+            .c
+            .chunks
+            .by_compression
+            .entry(name.to_string())
+            .or_default();
+        e.0 += 1;
+        e.1 += header.compressed_size;
+        e.2 += header.uncompressed_size;
+        let mut pos = 0usize;
+        while pos < bytes.len() {
+            let at = start + pos as u64;
+            let Some(head) = bytes.get(pos..pos + 9) else {
+                return Err(corrupt(at, "a record header inside the chunk is cut off"));
+            };
+            let opcode = head[0];
+            let len = record_length(head);
+            let body_start = pos + 9;
+            let Some(body) = usize::try_from(len)
+                .ok()
+                .and_then(|l| bytes.get(body_start..body_start.checked_add(l)?))
+            else {
+                return Err(corrupt(
+                    start,
+                    format!(
+                        "a {} record inside the chunk runs past its end",
+                        record_name(opcode)
+                    ),
+                ));
+            };
+            let rec = mcap::parse_record(opcode, body)
+                .map_err(|e| corrupt(start, format!("inside the chunk: {e}")))?;
+            content(&mut self.c, self.visitor, start, rec)?;
+            pos = body_start + body.len();
+        }
+
         Ok(())
     }
 
@@ -767,39 +812,30 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
         let data = &data[..data
             .len()
             .min(usize::try_from(compressed).unwrap_or(usize::MAX))];
-        self.chunk.clear();
-        let mut why = String::from("the data ends inside a record (the cut)");
-        match compression.as_str() {
-            "" => self.chunk.extend_from_slice(data),
-            "zstd" => match zstd::stream::read::Decoder::with_buffer(data) {
-                Ok(mut dec) => {
-                    let mut buf = vec![0u8; 1 << 16];
-                    loop {
-                        match dec.read(&mut buf) {
-                            Ok(0) => break,
-                            Ok(k) if self.chunk.len() + k <= RECORD_LENGTH_LIMIT => {
-                                self.chunk.extend_from_slice(&buf[..k])
-                            }
-                            Ok(_) => {
-                                why = String::from("the chunk exceeds the record limit");
-                                break;
-                            }
-                            // The end of the prefix (or damage): what came before stands.
-                            Err(_) => break,
-                        }
-                    }
-                }
-                Err(e) => why = format!("zstd: {e}"),
-            },
-            other => why = format!("chunk compression `{other}` is not supported"),
-        }
+        let mut why = decompress_prefix(&compression, data, &mut self.chunk);
         u.decompressed = self.chunk.len() as u64;
+        let pos = self.salvage(start, &mut u, &mut why)?;
+        let bytes = &self.chunk;
+        if bytes.is_empty() && why.starts_with("the data ends") {
+            why = String::from("its prefix holds no complete compressed block");
+        } else if pos == bytes.len() && why.starts_with("the data ends") {
+            why = String::from("the decompressed prefix ends at a record boundary");
+        }
+        u.stop = why;
+        self.c.unfinished = Some(u);
+        Err(truncated())
+    }
+
+    /// The complete records of the decompressed prefix in `self.chunk`, kept while each
+    /// message decodes with its channel's schema; returns where the kept records end (`why`
+    /// says why it stopped when that is not the end).
+    fn salvage(&mut self, start: u64, u: &mut Unfinished, why: &mut String) -> Result<usize, Stop> {
         let bytes = &self.chunk;
         let mut descriptors: BTreeMap<u16, Option<MessageDescriptor>> = BTreeMap::new();
         let mut pos = 0usize;
         while let Some(head) = bytes.get(pos..pos + 9) {
             let opcode = head[0];
-            let len = u64::from_le_bytes(head[1..9].try_into().expect("8 bytes"));
+            let len = record_length(head);
             let body_start = pos + 9;
             let Some(body) = usize::try_from(len)
                 .ok()
@@ -810,13 +846,13 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
             let rec = match mcap::parse_record(opcode, body) {
                 Ok(r) => r,
                 Err(e) => {
-                    why = format!("a record does not parse: {e}");
+                    *why = format!("a record does not parse: {e}");
                     break;
                 }
             };
             if let Record::Message { header, data } = &rec {
                 if !self.c.channels.contains_key(&header.channel_id) {
-                    why = format!("a message on unknown channel id {}", header.channel_id);
+                    *why = format!("a message on unknown channel id {}", header.channel_id);
                     break;
                 }
                 let desc = descriptors
@@ -824,7 +860,7 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
                     .or_insert_with(|| self.c.descriptor(header.channel_id).ok());
                 if let Some(d) = desc {
                     if let Err(e) = DynamicMessage::decode(d.clone(), &data[..]) {
-                        why = format!(
+                        *why = format!(
                             "a message on channel {} does not decode: {e}",
                             header.channel_id
                         );
@@ -836,15 +872,40 @@ impl<R: Read, V: Visitor> Scanner<'_, R, V> {
             content(&mut self.c, self.visitor, start, rec)?;
             pos = body_start + body.len();
         }
-        if bytes.is_empty() && why.starts_with("the data ends") {
-            why = String::from("its prefix holds no complete compressed block");
-        } else if pos == bytes.len() && why.starts_with("the data ends") {
-            why = String::from("the decompressed prefix ends at a record boundary");
-        }
-        u.stop = why;
-        self.c.unfinished = Some(u);
-        Err(truncated())
+        Ok(pos)
     }
+}
+
+/// Decompress the prefix `data` of an unfinished chunk into `out` as a stream, as far as it
+/// goes; returns why the records it holds will end (at the cut, unless something else says).
+fn decompress_prefix(compression: &str, data: &[u8], out: &mut Vec<u8>) -> String {
+    out.clear();
+    let mut why = String::from("the data ends inside a record (the cut)");
+    match compression {
+        "" => out.extend_from_slice(data),
+        "zstd" => match zstd::stream::read::Decoder::with_buffer(data) {
+            Ok(mut dec) => {
+                let mut buf = vec![0u8; 1 << 16];
+                loop {
+                    match dec.read(&mut buf) {
+                        Ok(0) => break,
+                        Ok(k) if out.len() + k <= RECORD_LENGTH_LIMIT => {
+                            out.extend_from_slice(&buf[..k])
+                        }
+                        Ok(_) => {
+                            why = String::from("the chunk exceeds the record limit");
+                            break;
+                        }
+                        // The end of the prefix (or damage): what came before stands.
+                        Err(_) => break,
+                    }
+                }
+            }
+            Err(e) => why = format!("zstd: {e}"),
+        },
+        other => why = format!("chunk compression `{other}` is not supported"),
+    }
+    why
 }
 
 fn check_crc(stored: u32, computed: u32) -> Crc {
@@ -1294,9 +1355,9 @@ impl std::fmt::Display for Inspection<'_> {
             };
             writeln!(
                 f,
-                "  {name}: [{n}/{} chunks] [{uncomp} → {comp} bytes, {:.1}%]",
+                "  {name}: [{n}/{} chunks] [{uncomp} → {comp} bytes, {}%]",
                 c.chunks.count,
-                100.0 * ratio
+                number(100.0 * ratio, 1)
             )?;
         }
         writeln!(f, "data CRC:    {}", c.data_section_crc)?;
@@ -1322,8 +1383,10 @@ impl std::fmt::Display for Inspection<'_> {
                 .map_or("?", |x| x.name.as_str());
             writeln!(
                 f,
-                "  ({id}) {:<width$}  {count:>7} msgs ({rate:.2} Hz) : {schema} [{}]",
-                ch.topic, ch.message_encoding
+                "  ({id}) {:<width$}  {count:>7} msgs ({} Hz) : {schema} [{}]",
+                ch.topic,
+                number(rate, 2),
+                ch.message_encoding
             )?;
         }
         writeln!(f, "schemas:")?;

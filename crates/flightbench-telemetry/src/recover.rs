@@ -6,12 +6,15 @@
 //! (with their ids), every message of every complete, CRC-checked chunk in file order, the
 //! complete records of an unfinished trailing chunk (decompressed as a stream, each message
 //! decoded with its schema; see [`super::read`]), then the metadata and attachments. OUT is
-//! written as a partial file and moved into place only once complete; it is read back
-//! strictly before the command reports success.
+//! written under the output rule ([`flightbench_io::output`]): to a temporary beside it, read
+//! back strictly, and renamed into place only then. A special file (`/dev/null`, a FIFO) is
+//! refused as OUT: the `mcap` crate's writer seeks, and the file could not be read back.
 
 use super::error::TelemetryError;
+use super::guard::{Guarded, IoFault};
 use super::read::{scan_file, Contents, DecodeAll, MessageRef, Mode, Visitor};
-use super::writer::{Guarded, IoFault, PartialFile};
+use super::writer::abandon;
+use flightbench_io::output::{self, Target};
 use mcap::records::MessageHeader;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::File;
@@ -67,7 +70,7 @@ impl Rewrite {
                 .map_err(write_err("<header>"))?;
             self.writer = Some(w);
         }
-        Ok(self.writer.as_mut().expect("set above"))
+        self.writer.as_mut().ok_or(TelemetryError::Finished)
     }
 
     fn check(&self) -> Result<(), TelemetryError> {
@@ -136,12 +139,23 @@ impl Visitor for Rewrite {
 }
 
 /// Recover `input` into `output` (refused onto the input itself or a campaign file; an
-/// existing `output` needs `force`).
+/// existing `output` needs `force`; a special file is refused).
 pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovery, TelemetryError> {
+    refuse_special(output)?;
     flightbench_io::clobber::check(output, &[input], force)?;
     // The input must at least open and start as MCAP before OUT is created.
     super::read::check_start(input)?;
-    let (partial, file) = PartialFile::create(output, force)?;
+    let mut out_file = output::create(
+        output,
+        Target::User {
+            force,
+            inputs: &[input],
+        },
+    )?;
+    let file = out_file
+        .file()
+        .try_clone()
+        .map_err(|e| TelemetryError::io(out_file.writing(), e))?;
     let out = Guarded::new(BufWriter::new(file));
     let mut rw = Rewrite {
         name: output.to_path_buf(),
@@ -152,53 +166,16 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovery, Tel
         channels: BTreeSet::new(),
         compression: Some(mcap::Compression::Zstd),
     };
-    let written = (|| {
-        let c = scan_file(input, Mode::Recover, &mut rw)?;
-        // Channels without messages, then metadata and attachments.
-        for id in c.channels.keys() {
-            rw.channel(&c, *id)?;
-        }
-        let w = rw.writer(&c)?;
-        for (name, kv) in &c.metadata {
-            w.write_metadata(&mcap::records::Metadata {
-                name: name.clone(),
-                metadata: kv.clone(),
-            })
-            .map_err(write_err("<metadata>"))?;
-        }
-        for a in &c.attachments {
-            w.attach(&mcap::Attachment {
-                log_time: a.log_time,
-                create_time: a.create_time,
-                name: a.name.clone(),
-                media_type: a.media_type.clone(),
-                data: std::borrow::Cow::Borrowed(&a.data),
-            })
-            .map_err(write_err("<attachment>"))?;
-        }
-        let summary = w.finish().map_err(write_err("<summary>"))?;
-        let out = rw.writer.take().expect("created above").into_inner();
-        if let Some(e) = out.fault().error() {
-            return Err(TelemetryError::io(output, e));
-        }
-        let file = out
-            .into_inner()
-            .into_inner()
-            .map_err(|e| TelemetryError::io(output, e.into_error()))?;
-        file.sync_all().map_err(|e| TelemetryError::io(output, e))?;
-        let stats = summary.stats.unwrap_or_default();
-        Ok((c, stats))
-    })();
-    let (input_contents, stats) = match written {
+    let (input_contents, stats) = match rewrite(input, output, &mut rw) {
         Ok(x) => x,
-        Err(e) => return Err(partial.abandon(e)),
+        Err(e) => return Err(abandon(out_file, e)),
     };
     // Read the new file back strictly (complete, every CRC, every message decoded) before
     // it takes the name.
     let mut check = DecodeAll::default();
-    let back = match scan_file(&partial.partial, Mode::Strict, &mut check) {
+    let back = match scan_file(out_file.writing(), Mode::Strict, &mut check) {
         Ok(c) => c,
-        Err(e) => return Err(partial.abandon(e)),
+        Err(e) => return Err(abandon(out_file, e)),
     };
     if back.message_count != input_contents.message_count {
         let e = TelemetryError::Incomplete {
@@ -208,10 +185,10 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovery, Tel
                 back.message_count, input_contents.message_count
             ),
         };
-        return Err(partial.abandon(e));
+        return Err(abandon(out_file, e));
     }
     let output_bytes = back.file_size;
-    partial.commit()?;
+    out_file.commit()?;
     Ok(Recovery {
         input: input_contents,
         output: output.to_path_buf(),
@@ -219,6 +196,91 @@ pub fn recover(input: &Path, output: &Path, force: bool) -> Result<Recovery, Tel
         output_chunks: stats.chunk_count,
         output_bytes,
     })
+}
+
+/// Refuse a special file as OUT before anything is opened (opening a FIFO would wait for a
+/// reader): the writer seeks and the file is read back before it takes the name.
+fn refuse_special(output: &Path) -> Result<(), TelemetryError> {
+    let Ok(meta) = std::fs::metadata(output) else {
+        return Ok(());
+    };
+    let ft = meta.file_type();
+    if ft.is_file() || ft.is_dir() {
+        // A directory is refused by the output rule, with its own message.
+        return Ok(());
+    }
+    Err(TelemetryError::SpecialOutput {
+        path: output.to_path_buf(),
+        kind: special_kind(&ft),
+        reason: "recover seeks in its output and reads it back before it takes the name",
+    })
+}
+
+fn special_kind(ft: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_char_device() {
+            return "a character device";
+        }
+        if ft.is_fifo() {
+            return "a FIFO";
+        }
+        if ft.is_block_device() {
+            return "a block device";
+        }
+        if ft.is_socket() {
+            return "a socket";
+        }
+    }
+    let _ = ft;
+    "not a regular file"
+}
+
+/// Scan `input` into the writer of `rw`: every message as met, then the channels without
+/// messages, the metadata and the attachments, then the summary; the output is flushed.
+fn rewrite(
+    input: &Path,
+    output: &Path,
+    rw: &mut Rewrite,
+) -> Result<(Contents, mcap::records::Statistics), TelemetryError> {
+    let c = scan_file(input, Mode::Recover, rw)?;
+    // Channels without messages, then metadata and attachments.
+    for id in c.channels.keys() {
+        rw.channel(&c, *id)?;
+    }
+    let w = rw.writer(&c)?;
+    for (name, kv) in &c.metadata {
+        w.write_metadata(&mcap::records::Metadata {
+            name: name.clone(),
+            metadata: kv.clone(),
+        })
+        .map_err(write_err("<metadata>"))?;
+    }
+    for a in &c.attachments {
+        w.attach(&mcap::Attachment {
+            log_time: a.log_time,
+            create_time: a.create_time,
+            name: a.name.clone(),
+            media_type: a.media_type.clone(),
+            data: std::borrow::Cow::Borrowed(&a.data),
+        })
+        .map_err(write_err("<attachment>"))?;
+    }
+    let summary = w.finish().map_err(write_err("<summary>"))?;
+    let out = rw
+        .writer
+        .take()
+        .ok_or(TelemetryError::Finished)?
+        .into_inner();
+    if let Some(e) = out.fault().error() {
+        return Err(TelemetryError::io(output, e));
+    }
+    // The handle is a clone of the output's, which syncs it when committed.
+    out.into_inner()
+        .into_inner()
+        .map_err(|e| TelemetryError::io(output, e.into_error()))?;
+    Ok((c, summary.stats.unwrap_or_default()))
 }
 
 impl std::fmt::Display for Recovery {

@@ -9,20 +9,21 @@
 //! a final `foxglove.Log` record saying why the run ended, then the summary and indexes.
 //!
 //! I/O errors (a full disk, a vanished device) are errors, never panics: the file is written
-//! through a [`Guarded`] output that records the first error and swallows every byte after it
-//! (for the `mcap` crate's writer, used by `recover`, it also answers seeks from its own
-//! position count: after an error that writer would panic on the next call or on drop). The
-//! sink stops logging at the next frame and [`McapSink::finish`] reports the error with the
-//! file's path.
+//! through a guarded output (`guard`) that records the first error and swallows every byte
+//! after it. The sink stops logging at the next frame and [`McapSink::finish`] reports the
+//! error with the file's path.
 //!
-//! [`McapSink::create`] writes to a temporary `NAME.PID.partial` beside the file and moves it
-//! into place only when the file is complete; a failed or abandoned file is removed (so a full
-//! disk is not left full), and only a killed process leaves the partial file behind — for
-//! `flightbench recover` ([`super::recover`]).
+//! [`McapSink::create`] opens its file under the output rule ([`flightbench_io::output`]): a
+//! regular file is written to a temporary `.NAME.tmp-PID` beside it and renamed into place
+//! only when complete; a failed or abandoned file's temporary is removed (so a full disk is not
+//! left full), and only a killed process leaves it behind — for `flightbench recover`
+//! ([`super::recover`]). A special file (`/dev/null`, a FIFO) is written in place: the writer
+//! never seeks.
 
 use super::container::{ChunkOptions, Container, WorkerStopped};
 use super::convert::{self, StepMessages};
 use super::error::TelemetryError;
+use super::guard::{Guarded, IoFault};
 use super::provenance::{
     Provenance, AIRFRAME_ATTACHMENT, LOG_EVERY_STEPS_KEY, METADATA_NAME, SCENARIO_ATTACHMENT,
 };
@@ -34,135 +35,11 @@ use flightbench_core::model::tables::GridExit;
 use flightbench_core::sim::closed_loop::Frame;
 use flightbench_core::sim::runner::{metric_sample, RunResult, Sink};
 use flightbench_core::sim::scenario::Scenario;
+use flightbench_io::output::{self, OutputFile, Target};
 use foxglove::messages::log::Level;
 use std::fs::File;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
-
-/// The first I/O error of a [`Guarded`] output, shared with whoever watches it.
-#[derive(Debug, Clone, Default)]
-pub struct IoFault(Arc<OnceLock<(std::io::ErrorKind, Option<i32>, String)>>);
-
-impl IoFault {
-    /// Whether an error has occurred.
-    pub fn failed(&self) -> bool {
-        self.0.get().is_some()
-    }
-
-    /// The first error, as a fresh `io::Error` (an OS error keeps its code and text).
-    pub fn error(&self) -> Option<std::io::Error> {
-        self.0.get().map(|(kind, raw, text)| match raw {
-            Some(code) => std::io::Error::from_raw_os_error(*code),
-            None => std::io::Error::new(*kind, text.clone()),
-        })
-    }
-
-    pub(super) fn record(&self, e: &std::io::Error) {
-        let _ = self.0.set((e.kind(), e.raw_os_error(), e.to_string()));
-    }
-}
-
-/// A writer that never fails: the first error of `inner` is recorded in [`IoFault`], every
-/// later byte is swallowed and seeks are answered from the position count, so a writer above
-/// it (the `mcap` crate's, which panics after an inner error) carries on consistently to its
-/// end. Whoever owns the output checks [`Guarded::fault`] and reports the error.
-#[derive(Debug)]
-pub struct Guarded<W> {
-    inner: W,
-    fault: IoFault,
-    pos: u64,
-    end: u64,
-}
-
-impl<W> Guarded<W> {
-    pub fn new(inner: W) -> Self {
-        Self {
-            inner,
-            fault: IoFault::default(),
-            pos: 0,
-            end: 0,
-        }
-    }
-
-    pub fn fault(&self) -> &IoFault {
-        &self.fault
-    }
-
-    pub fn into_inner(self) -> W {
-        self.inner
-    }
-
-    fn advance(&mut self, n: usize) {
-        self.pos += n as u64;
-        self.end = self.end.max(self.pos);
-    }
-}
-
-impl<W: Write> Write for Guarded<W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        if !self.fault.failed() {
-            loop {
-                match self.inner.write(buf) {
-                    // An output that takes nothing more (a full fixed-size buffer) is an
-                    // error, not a silently truncated file.
-                    Ok(0) if !buf.is_empty() => {
-                        self.fault.record(&std::io::Error::new(
-                            std::io::ErrorKind::WriteZero,
-                            "the output accepts no more bytes",
-                        ));
-                        break;
-                    }
-                    Ok(n) => {
-                        self.advance(n);
-                        return Ok(n);
-                    }
-                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                    Err(e) => {
-                        self.fault.record(&e);
-                        break;
-                    }
-                }
-            }
-        }
-        self.advance(buf.len());
-        Ok(buf.len())
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        if !self.fault.failed() {
-            if let Err(e) = self.inner.flush() {
-                self.fault.record(&e);
-            }
-        }
-        Ok(())
-    }
-}
-
-impl<W: Seek> Seek for Guarded<W> {
-    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
-        if !self.fault.failed() {
-            match self.inner.seek(to) {
-                Ok(p) => {
-                    self.pos = p;
-                    self.end = self.end.max(p);
-                    return Ok(p);
-                }
-                Err(e) => self.fault.record(&e),
-            }
-        }
-        let target = match to {
-            SeekFrom::Start(p) => Some(p),
-            SeekFrom::Current(d) => self.pos.checked_add_signed(d),
-            SeekFrom::End(d) => self.end.checked_add_signed(d),
-        };
-        // A seek before the start is refused as the OS would; nothing is written any more.
-        let p = target.ok_or_else(|| std::io::Error::from(std::io::ErrorKind::InvalidInput))?;
-        self.pos = p;
-        self.end = self.end.max(p);
-        Ok(p)
-    }
-}
 
 /// A receiver of the encoded messages of every channel, besides the MCAP file: the narrow
 /// interface between the bench's channels and a sink. Each call is one message of `topic`
@@ -175,103 +52,6 @@ pub trait ChannelSink {
         log_time_ns: u64,
         data: &[u8],
     ) -> Result<(), TelemetryError>;
-}
-
-/// The temporary name a file is written under until it is complete: `NAME.PID.partial`
-/// beside it.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| String::from("out.mcap"));
-    path.with_file_name(format!("{name}.{}.partial", std::process::id()))
-}
-
-/// A file written under [`partial_path`]: removed on drop unless [`PartialFile::commit`] moved
-/// it into place.
-#[derive(Debug)]
-pub struct PartialFile {
-    pub path: PathBuf,
-    pub partial: PathBuf,
-    force: bool,
-    done: bool,
-}
-
-impl PartialFile {
-    /// Create the partial file of `path` (and its parent directories). Without `force` an
-    /// existing `path` is refused up front (and again when moving into place).
-    pub fn create(path: &Path, force: bool) -> Result<(Self, File), TelemetryError> {
-        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|e| TelemetryError::io(parent, e))?;
-        }
-        if !force && std::fs::symlink_metadata(path).is_ok() {
-            return Err(TelemetryError::Exists {
-                path: path.to_path_buf(),
-            });
-        }
-        let partial = partial_path(path);
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .read(true)
-            .create(true)
-            .truncate(true)
-            .open(&partial)
-            .map_err(|e| TelemetryError::io(&partial, e))?;
-        Ok((
-            Self {
-                path: path.to_path_buf(),
-                partial,
-                force,
-                done: false,
-            },
-            file,
-        ))
-    }
-
-    /// Move the complete file into place (without `force`, never over a file that appeared
-    /// meanwhile).
-    pub fn commit(mut self) -> Result<(), TelemetryError> {
-        if self.force {
-            std::fs::rename(&self.partial, &self.path)
-                .map_err(|e| TelemetryError::io(&self.path, e))?;
-        } else {
-            match std::fs::hard_link(&self.partial, &self.path) {
-                Ok(()) => {
-                    let _ = std::fs::remove_file(&self.partial);
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    return Err(TelemetryError::Exists {
-                        path: self.path.clone(),
-                    })
-                }
-                // A filesystem without hard links: the up-front check has to do.
-                Err(_) => std::fs::rename(&self.partial, &self.path)
-                    .map_err(|e| TelemetryError::io(&self.path, e))?,
-            }
-        }
-        self.done = true;
-        Ok(())
-    }
-
-    /// Remove the partial file and wrap `error` to say so.
-    pub fn abandon(mut self, error: TelemetryError) -> TelemetryError {
-        self.done = true;
-        match std::fs::remove_file(&self.partial) {
-            Ok(()) => TelemetryError::Removed {
-                partial: self.partial.clone(),
-                error: Box::new(error),
-            },
-            Err(_) => error,
-        }
-    }
-}
-
-impl Drop for PartialFile {
-    fn drop(&mut self) {
-        if !self.done {
-            let _ = std::fs::remove_file(&self.partial);
-        }
-    }
 }
 
 /// Writer options. Defaults (`benches/telemetry.rs`, README "Telemetry"):
@@ -290,7 +70,11 @@ impl Drop for PartialFile {
 /// deliberate departure from "every channel at every step", which stays the default (K = 1).
 /// Metrics and events are still computed at every sample, so `/metrics` and the `/log`
 /// events are those of the full-rate run; the provenance metadata records K.
+///
+/// Build them from [`McapOptions::default`] with the `with_*` setters (the struct is
+/// `#[non_exhaustive]`: options may be added).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct McapOptions {
     pub compress: bool,
     pub compression_level: i32,
@@ -323,6 +107,49 @@ impl McapOptions {
     pub fn single_threaded(self) -> Self {
         Self {
             compression_thread: false,
+            ..self
+        }
+    }
+
+    /// Compress the chunks (zstd) or write them uncompressed.
+    pub fn with_compress(self, compress: bool) -> Self {
+        Self { compress, ..self }
+    }
+
+    /// The zstd level.
+    pub fn with_compression_level(self, compression_level: i32) -> Self {
+        Self {
+            compression_level,
+            ..self
+        }
+    }
+
+    /// zstd's minimum match length and hash table size (log2); 0 keeps the level's own.
+    pub fn with_zstd_parameters(self, zstd_min_match: u32, zstd_hash_log: u32) -> Self {
+        Self {
+            zstd_min_match,
+            zstd_hash_log,
+            ..self
+        }
+    }
+
+    /// Compress and write chunks on a thread of their own, or on the calling thread.
+    pub fn with_compression_thread(self, compression_thread: bool) -> Self {
+        Self {
+            compression_thread,
+            ..self
+        }
+    }
+
+    /// Close a chunk once its uncompressed records reach this many bytes (at most 1 GiB).
+    pub fn with_chunk_size(self, chunk_size: u64) -> Self {
+        Self { chunk_size, ..self }
+    }
+
+    /// Log the per-step topics at every K-th integration sample (K >= 1).
+    pub fn with_log_every_steps(self, log_every_steps: u64) -> Self {
+        Self {
+            log_every_steps,
             ..self
         }
     }
@@ -394,8 +221,8 @@ pub struct McapSink<W: Write + Send + 'static> {
     fault: IoFault,
     /// The file's name in errors.
     name: PathBuf,
-    /// The partial file of [`McapSink::create`], moved into place when finished.
-    partial: Option<PartialFile>,
+    /// The output of [`McapSink::create`], put in place when finished.
+    output: Option<OutputFile>,
     topics: Vec<TopicInfo>,
     channel_ids: Vec<u16>,
     sequences: Vec<u32>,
@@ -420,9 +247,9 @@ pub struct McapSink<W: Write + Send + 'static> {
 }
 
 impl McapSink<BufWriter<File>> {
-    /// Start the file `path` (creating its parent directories) for a run of `scenario`: written
-    /// as `NAME.PID.partial` beside it and moved into place by [`McapSink::finish_file`].
-    /// Refuses to replace an existing file unless `force`.
+    /// Start the file `path` (creating its parent directories) for a run of `scenario`, under
+    /// the output rule ([`flightbench_io::output`]) for a user-named file: refuses to replace
+    /// an existing file unless `force`. See [`McapSink::create_output`].
     pub fn create(
         path: &Path,
         force: bool,
@@ -430,33 +257,70 @@ impl McapSink<BufWriter<File>> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
-        let (partial, file) = PartialFile::create(path, force)?;
+        Self::create_output(path, Target::user(force), scenario, provenance, options)
+    }
+
+    /// Start the file `path` under the output rule with `target` saying whose file it is: a
+    /// regular file is written to a temporary beside it (`.NAME.tmp-PID`) and takes the name
+    /// only in [`McapSink::finish_file`]; a special file (`/dev/null`, a FIFO) is written in
+    /// place, which works because the writer never seeks.
+    pub fn create_output(
+        path: &Path,
+        target: Target<'_>,
+        scenario: &Scenario,
+        provenance: &Provenance,
+        options: McapOptions,
+    ) -> Result<Self, TelemetryError> {
+        check_every(&options)?;
+        let mut output = output::create(path, target)?;
+        let file = output
+            .file()
+            .try_clone()
+            .map_err(|e| TelemetryError::io(output.writing(), e))?;
         match Self::with_name(BufWriter::new(file), path, scenario, provenance, options) {
             Ok(mut sink) => {
-                sink.partial = Some(partial);
+                sink.output = Some(output);
                 Ok(sink)
             }
-            Err(e) => Err(partial.abandon(e)),
+            Err(e) => Err(abandon(output, e)),
         }
     }
 
-    /// [`McapSink::finish`], flush and sync the file and move it into place. On any error
-    /// (also one met while logging) the partial file is removed and the error says so.
+    /// [`McapSink::finish`], flush the file and put it in place (a regular file: synced, then
+    /// renamed over the name). On any error (also one met while logging) the temporary is
+    /// removed and the error says so.
     pub fn finish_file(mut self, end: &RunEnd) -> Result<WriteSummary, TelemetryError> {
-        let partial = self.partial.take();
+        let output = self.output.take();
         let name = self.name.clone();
         let done = self.finish_into_inner(end).and_then(|(summary, out)| {
-            let file = out
-                .into_inner()
+            // The handle is a clone of the output's: dropped here, the output syncs.
+            out.into_inner()
                 .map_err(|e| TelemetryError::io(&name, e.into_error()))?;
-            file.sync_all().map_err(|e| TelemetryError::io(&name, e))?;
             Ok(summary)
         });
-        match (done, partial) {
-            (Ok(summary), Some(p)) => p.commit().map(|()| summary),
+        match (done, output) {
+            (Ok(summary), Some(o)) => o.commit().map(|()| summary).map_err(Into::into),
             (Ok(summary), None) => Ok(summary),
-            (Err(e), Some(p)) => Err(p.abandon(e)),
+            (Err(e), Some(o)) => Err(abandon(o, e)),
             (Err(e), None) => Err(e),
+        }
+    }
+}
+
+/// Drop an unfinished output (its temporary is removed) and say so in `error`; a special file
+/// written in place is left as it is.
+pub(crate) fn abandon(output: OutputFile, error: TelemetryError) -> TelemetryError {
+    if output.in_place() {
+        return error;
+    }
+    let temporary = output.writing().to_path_buf();
+    drop(output);
+    if temporary.exists() {
+        error
+    } else {
+        TelemetryError::Removed {
+            partial: temporary,
+            error: Box::new(error),
         }
     }
 }
@@ -605,7 +469,7 @@ impl<W: Write + Send + 'static> McapSink<W> {
             finished: false,
             fault,
             name: name.to_path_buf(),
-            partial: None,
+            output: None,
             topics,
             channel_ids,
             sequences: vec![0; n],

@@ -54,6 +54,7 @@ pub const BLESS_ENV: &str = "FLIGHTBENCH_BLESS";
 /// to record a run or to write a golden file or a report (a full disk) is a failure (exit 1),
 /// like a regression.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum GoldenError {
     /// Writing a golden file or a report failed (the path is the file that was being written).
     #[error("{path}: {source}")]
@@ -103,10 +104,25 @@ pub enum GoldenError {
     /// that is not a report.
     #[error(transparent)]
     Clobber(#[from] flightbench_io::clobber::Clobber),
+    /// The output rule refused a golden or report file (a write that failed is
+    /// [`GoldenError::Io`]).
+    #[error(transparent)]
+    Output(flightbench_io::OutputError),
     #[error("{dir}: exists and is not a golden diff report (it holds `{entry}`); refusing to replace it (choose another --diff-dir)")]
     NotAReport { dir: PathBuf, entry: String },
     #[error("blessing is refused when `CI` is set: golden files change only by a reviewed commit")]
     BlessRefused,
+}
+
+impl From<flightbench_io::OutputError> for GoldenError {
+    /// A failed write keeps its `io::Error` as [`GoldenError::Io`] on the file; a refusal stays
+    /// the output rule's.
+    fn from(e: flightbench_io::OutputError) -> Self {
+        match e {
+            flightbench_io::OutputError::Io { path, source } => Self::Io { path, source },
+            e => Self::Output(e),
+        }
+    }
 }
 
 impl GoldenError {
@@ -151,6 +167,7 @@ impl GoldenError {
             | Self::Clobber(_)
             | Self::NotAReport { .. }
             | Self::BlessRefused => true,
+            Self::Output(o) => o.is_refusal(),
             Self::Io { .. } | Self::Scenario(_) | Self::Telemetry(_) | Self::Write { .. } => false,
         }
     }

@@ -10,36 +10,25 @@ use super::workflow::{
 };
 use super::GoldenError;
 use crate::trace::{Column, Trace};
+use flightbench_core::format::{number, optional};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// At most this many SVG overlays per report (the most-violated signals first).
 pub const MAX_PLOTS: usize = 24;
 
+/// Values in the summary and the report: [`number`] with six decimals.
 fn num(x: f64) -> String {
-    if x.is_nan() {
-        return String::from("NaN");
-    }
-    let a = x.abs();
-    if a != 0.0 && !(0.1..1e6).contains(&a) {
-        format!("{x:.6e}")
-    } else {
-        format!("{x:.6}")
-    }
+    number(x, 6)
 }
 
-/// Axis labels: four significant digits.
+/// Axis labels: [`number`] with four decimals.
 fn axis_num(x: f64) -> String {
-    let a = x.abs();
-    if a != 0.0 && !(0.1..1e5).contains(&a) {
-        format!("{x:.3e}")
-    } else {
-        format!("{x:.4}")
-    }
+    number(x, 4)
 }
 
 fn opt(x: Option<f64>) -> String {
-    x.map_or_else(|| String::from("never"), num)
+    optional(x, 6, "never")
 }
 
 /// How badly a signal failed, for ranking (NaN and missing first).
@@ -319,10 +308,6 @@ pub fn svg(
     tol: &PathTolerance,
     first_exit_t_s: Option<f64>,
 ) -> String {
-    let (w, h) = (900.0, 320.0);
-    let (l, r, t, b) = (80.0, 20.0, 30.0, 40.0);
-    let tg = golden.t_s.as_slice();
-    let gv = &golden.values;
     // Keep the actual line to ≤ 3000 points.
     let stride = (actual.values.len() / 3000).max(1);
     let act: Vec<(f64, f64)> = actual
@@ -332,52 +317,8 @@ pub fn svg(
         .step_by(stride)
         .map(|(&t, &v)| (t, v))
         .collect();
-    let finite = |v: f64| v.is_finite();
-    let mut t0 = f64::INFINITY;
-    let mut t1 = f64::NEG_INFINITY;
-    let mut y0 = f64::INFINITY;
-    let mut y1 = f64::NEG_INFINITY;
-    for (&ti, &g) in tg.iter().zip(gv) {
-        t0 = t0.min(ti);
-        t1 = t1.max(ti);
-        if finite(g) {
-            let bd = tol.band(g);
-            y0 = y0.min(g - bd);
-            y1 = y1.max(g + bd);
-        }
-    }
-    for &(ti, v) in &act {
-        t0 = t0.min(ti);
-        t1 = t1.max(ti);
-        if finite(v) {
-            y0 = y0.min(v);
-            y1 = y1.max(v);
-        }
-    }
-    if t1.is_nan() || t1 <= t0 {
-        t1 = t0 + 1.0;
-    }
-    if !(y0.is_finite() && y1.is_finite()) {
-        y0 = -1.0;
-        y1 = 1.0;
-    }
-    if y1 - y0 < 1e-300 {
-        y0 -= 0.5;
-        y1 += 0.5;
-    }
-    let pad = 0.05 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
-    let x = |ti: f64| l + (ti - t0) / (t1 - t0) * (w - l - r);
-    let y = |v: f64| t + (y1 - v) / (y1 - y0) * (h - t - b);
-    let polyline = |pts: &mut dyn Iterator<Item = (f64, f64)>| {
-        let mut out = String::new();
-        for (ti, v) in pts {
-            if v.is_finite() {
-                let _ = write!(out, "{:.2},{:.2} ", x(ti), y(v));
-            }
-        }
-        out
-    };
+    let plot = Plot::around(golden, &act, tol);
+    let (w, h) = (plot.w, plot.h);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -389,81 +330,190 @@ pub fn svg(
         r#"<title>{}</title><rect width="100%" height="100%" fill="white"/>"#,
         xml(path)
     );
-    // Band polygon: upper edge forward, lower edge back.
-    let upper = polyline(&mut tg.iter().zip(gv).map(|(&ti, &g)| (ti, g + tol.band(g))));
-    let lower = polyline(
-        &mut tg
-            .iter()
-            .zip(gv)
-            .rev()
-            .map(|(&ti, &g)| (ti, g - tol.band(g))),
-    );
-    let _ = writeln!(
-        s,
-        r##"<polygon points="{upper}{lower}" fill="#9ecae1" fill-opacity="0.5" stroke="none"/>"##
-    );
-    let _ = writeln!(
-        s,
-        r##"<polyline points="{}" fill="none" stroke="#08519c" stroke-width="2"/>"##,
-        polyline(&mut tg.iter().zip(gv).map(|(&a, &b)| (a, b)))
-    );
-    let _ = writeln!(
-        s,
-        r##"<polyline points="{}" fill="none" stroke="#d94801" stroke-width="1.2" stroke-dasharray="5,3"/>"##,
-        polyline(&mut act.iter().copied())
-    );
-    if let Some(te) = first_exit_t_s.filter(|v| v.is_finite()) {
-        let _ = writeln!(
-            s,
-            r##"<line x1="{0:.2}" x2="{0:.2}" y1="{t}" y2="{1}" stroke="#a50f15" stroke-dasharray="2,2"/><text x="{2:.2}" y="{3}" fill="#a50f15">left band at {te:.3} s</text>"##,
-            x(te),
-            h - b,
-            x(te) + 4.0,
-            t + 14.0
-        );
-    }
-    // Axes and labels.
-    let _ = writeln!(
-        s,
-        r##"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
-        w - l - r,
-        h - t - b
-    );
-    let _ = writeln!(
-        s,
-        r#"<text x="{l}" y="18" font-weight="bold">{}</text>"#,
-        xml(path)
-    );
-    let _ = writeln!(
-        s,
-        r##"<text x="{}" y="18" text-anchor="end"><tspan fill="#08519c">— golden</tspan>  <tspan fill="#d94801">- - actual</tspan>  <tspan fill="#6baed6">■ band</tspan></text>"##,
-        w - r
-    );
-    for (v, yy) in [(y1, t + 4.0), (y0, h - b)] {
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{yy}" text-anchor="end">{}</text>"#,
-            l - 6.0,
-            axis_num(v)
-        );
-    }
-    for (ti, anchor) in [(t0, "start"), (t1, "end")] {
-        let _ = writeln!(
-            s,
-            r#"<text x="{:.2}" y="{}" text-anchor="{anchor}">{ti:.2} s</text>"#,
-            x(ti),
-            h - b + 16.0
-        );
-    }
-    let _ = writeln!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">t [s]</text>"#,
-        (l + w - r) / 2.0,
-        h - 6.0
-    );
-    s.push_str(&diff_panel(golden, actual, tol, (w, h), (l, r), (t0, t1)));
+    plot.lines(&mut s, golden, &act, tol, first_exit_t_s);
+    plot.axes(&mut s, path);
+    s.push_str(&diff_panel(
+        golden,
+        actual,
+        tol,
+        (w, h),
+        (plot.l, plot.r),
+        (plot.t0, plot.t1),
+    ));
     s.push_str("</svg>\n");
     s
+}
+
+/// The upper panel of [`svg`]: its size, margins and the ranges it shows.
+struct Plot {
+    w: f64,
+    h: f64,
+    l: f64,
+    r: f64,
+    t: f64,
+    b: f64,
+    t0: f64,
+    t1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl Plot {
+    /// The panel around the golden line with its band and the (thinned) actual line `act`.
+    fn around(golden: &Column, act: &[(f64, f64)], tol: &PathTolerance) -> Self {
+        let mut t0 = f64::INFINITY;
+        let mut t1 = f64::NEG_INFINITY;
+        let mut y0 = f64::INFINITY;
+        let mut y1 = f64::NEG_INFINITY;
+        for (&ti, &g) in golden.t_s.iter().zip(&golden.values) {
+            t0 = t0.min(ti);
+            t1 = t1.max(ti);
+            if g.is_finite() {
+                let bd = tol.band(g);
+                y0 = y0.min(g - bd);
+                y1 = y1.max(g + bd);
+            }
+        }
+        for &(ti, v) in act {
+            t0 = t0.min(ti);
+            t1 = t1.max(ti);
+            if v.is_finite() {
+                y0 = y0.min(v);
+                y1 = y1.max(v);
+            }
+        }
+        if t1.is_nan() || t1 <= t0 {
+            t1 = t0 + 1.0;
+        }
+        if !(y0.is_finite() && y1.is_finite()) {
+            y0 = -1.0;
+            y1 = 1.0;
+        }
+        if y1 - y0 < 1e-300 {
+            y0 -= 0.5;
+            y1 += 0.5;
+        }
+        let pad = 0.05 * (y1 - y0);
+        Self {
+            w: 900.0,
+            h: 320.0,
+            l: 80.0,
+            r: 20.0,
+            t: 30.0,
+            b: 40.0,
+            t0,
+            t1,
+            y0: y0 - pad,
+            y1: y1 + pad,
+        }
+    }
+
+    fn x(&self, ti: f64) -> f64 {
+        self.l + (ti - self.t0) / (self.t1 - self.t0) * (self.w - self.l - self.r)
+    }
+
+    fn y(&self, v: f64) -> f64 {
+        self.t + (self.y1 - v) / (self.y1 - self.y0) * (self.h - self.t - self.b)
+    }
+
+    /// SVG points of the finite values of `pts`.
+    fn polyline(&self, pts: impl Iterator<Item = (f64, f64)>) -> String {
+        let mut out = String::new();
+        for (ti, v) in pts {
+            if v.is_finite() {
+                let _ = write!(out, "{:.2},{:.2} ", self.x(ti), self.y(v));
+            }
+        }
+        out
+    }
+
+    /// The band, the golden and actual lines, and where the actual first left the band.
+    fn lines(
+        &self,
+        s: &mut String,
+        golden: &Column,
+        act: &[(f64, f64)],
+        tol: &PathTolerance,
+        first_exit_t_s: Option<f64>,
+    ) {
+        let (tg, gv) = (golden.t_s.as_slice(), &golden.values);
+        // Band polygon: upper edge forward, lower edge back.
+        let upper = self.polyline(tg.iter().zip(gv).map(|(&ti, &g)| (ti, g + tol.band(g))));
+        let lower = self.polyline(
+            tg.iter()
+                .zip(gv)
+                .rev()
+                .map(|(&ti, &g)| (ti, g - tol.band(g))),
+        );
+        let _ = writeln!(
+            s,
+            r##"<polygon points="{upper}{lower}" fill="#9ecae1" fill-opacity="0.5" stroke="none"/>"##
+        );
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#08519c" stroke-width="2"/>"##,
+            self.polyline(tg.iter().zip(gv).map(|(&a, &b)| (a, b)))
+        );
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#d94801" stroke-width="1.2" stroke-dasharray="5,3"/>"##,
+            self.polyline(act.iter().copied())
+        );
+        if let Some(te) = first_exit_t_s.filter(|v| v.is_finite()) {
+            let _ = writeln!(
+                s,
+                r##"<line x1="{0:.2}" x2="{0:.2}" y1="{t}" y2="{1}" stroke="#a50f15" stroke-dasharray="2,2"/><text x="{2:.2}" y="{3}" fill="#a50f15">left band at {te:.3} s</text>"##,
+                self.x(te),
+                self.h - self.b,
+                self.x(te) + 4.0,
+                self.t + 14.0,
+                t = self.t
+            );
+        }
+    }
+
+    /// The frame, the title, the legend and the axis labels.
+    fn axes(&self, s: &mut String, path: &str) {
+        let (w, h, l, r, t, b) = (self.w, self.h, self.l, self.r, self.t, self.b);
+        let _ = writeln!(
+            s,
+            r##"<rect x="{l}" y="{t}" width="{}" height="{}" fill="none" stroke="#444"/>"##,
+            w - l - r,
+            h - t - b
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{l}" y="18" font-weight="bold">{}</text>"#,
+            xml(path)
+        );
+        let _ = writeln!(
+            s,
+            r##"<text x="{}" y="18" text-anchor="end"><tspan fill="#08519c">— golden</tspan>  <tspan fill="#d94801">- - actual</tspan>  <tspan fill="#6baed6">■ band</tspan></text>"##,
+            w - r
+        );
+        for (v, yy) in [(self.y1, t + 4.0), (self.y0, h - b)] {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{yy}" text-anchor="end">{}</text>"#,
+                l - 6.0,
+                axis_num(v)
+            );
+        }
+        for (ti, anchor) in [(self.t0, "start"), (self.t1, "end")] {
+            let _ = writeln!(
+                s,
+                r#"<text x="{:.2}" y="{}" text-anchor="{anchor}">{ti:.2} s</text>"#,
+                self.x(ti),
+                h - b + 16.0
+            );
+        }
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">t [s]</text>"#,
+            (l + w - r) / 2.0,
+            h - 6.0
+        );
+    }
 }
 
 /// Height of the lower panel of [`svg`].

@@ -21,8 +21,10 @@ use crate::trace::Trace;
 use crate::{McapOptions, McapSink, Provenance, RunEnd};
 use flightbench_core::sim::runner::{run_scenario, RunResult};
 use flightbench_core::sim::scenario::Scenario;
+use flightbench_io::output::{self, Target};
+use flightbench_io::OutputError;
 use std::collections::BTreeMap;
-use std::io::{Cursor, Write as _};
+use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -49,10 +51,7 @@ fn compared_schema(_topic: &str, schema: &str) -> bool {
 /// Run `scenario` with every channel logged to an in-memory MCAP file and read it back.
 pub fn record(scenario: &Scenario) -> Result<Recording, GoldenError> {
     let provenance = Provenance::of_scenario(scenario);
-    let options = McapOptions {
-        compression_level: 1,
-        ..McapOptions::default()
-    };
+    let options = McapOptions::default().with_compression_level(1);
     let mut sink = McapSink::new(Cursor::new(Vec::new()), scenario, &provenance, options)?;
     let result = run_scenario(scenario, &mut [&mut sink])?;
     let (_, out) = sink.finish_into_inner(&RunEnd::of(&result))?;
@@ -71,11 +70,29 @@ pub fn record(scenario: &Scenario) -> Result<Recording, GoldenError> {
     })
 }
 
-/// How to check.
+/// How to check: [`CheckOptions::default`] (a configuration change is a failure), or
+/// [`CheckOptions::what_if`] (`#[non_exhaustive]`: options may be added).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[non_exhaustive]
 pub struct CheckOptions {
     /// Compare even when the configuration hash differs (a deliberate what-if with overrides).
     pub ignore_config_change: bool,
+}
+
+impl CheckOptions {
+    /// Compare even when the configuration hash differs: a deliberate what-if with overrides.
+    pub const fn what_if() -> Self {
+        Self {
+            ignore_config_change: true,
+        }
+    }
+
+    /// Whether a changed configuration hash is compared anyway (`true`) or is a failure.
+    pub const fn with_ignore_config_change(self, ignore_config_change: bool) -> Self {
+        Self {
+            ignore_config_change,
+        }
+    }
 }
 
 /// The outcome of checking one recording against its golden files.
@@ -341,8 +358,8 @@ pub struct BlessSummary {
     pub trace_bytes: u64,
 }
 
-/// A temporary name beside `path` (hidden, unique within the process, removed on every path
-/// out of [`write_all_atomic`]).
+/// A temporary name beside `path` (hidden, unique within the process): the diff report's
+/// directory is written under it and renamed into place.
 pub(crate) fn temporary_beside(path: &Path, what: &str) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
@@ -352,73 +369,13 @@ pub(crate) fn temporary_beside(path: &Path, what: &str) -> PathBuf {
     path.with_file_name(format!(".{name}.{what}-{}-{n}", std::process::id()))
 }
 
-/// Write `bytes` to `path` and flush them to the disk; errors name `target`.
+/// Write `bytes` to `path` under the output rule (the writer's own file, synced); an I/O error
+/// names `target`, the place the file is written for.
 pub(crate) fn write_synced(path: &Path, bytes: &[u8], target: &Path) -> Result<(), GoldenError> {
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(path)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    };
-    write().map_err(|e| GoldenError::io(target, e))
-}
-
-/// Write several files as one: each to a temporary beside it, and only when all are complete
-/// rename them into place. On any error every temporary is removed and the files that were
-/// there stay as they were (a rename that fails after an earlier one succeeded puts the
-/// earlier file back from its hard-linked backup).
-fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<(), GoldenError> {
-    for (path, _) in files {
-        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|e| GoldenError::io(parent, e))?;
-        }
-    }
-    let mut temps: Vec<PathBuf> = Vec::new();
-    let cleanup = |temps: &[PathBuf]| {
-        for t in temps {
-            let _ = std::fs::remove_file(t);
-        }
-    };
-    for (path, bytes) in files {
-        let tmp = temporary_beside(path, "tmp");
-        temps.push(tmp.clone());
-        if let Err(e) = write_synced(&tmp, bytes, path) {
-            cleanup(&temps);
-            return Err(e);
-        }
-    }
-    // Backups (hard links: no data written) of the files about to be replaced.
-    let backups: Vec<Option<PathBuf>> = files
-        .iter()
-        .map(|(path, _)| {
-            let b = temporary_beside(path, "old");
-            std::fs::hard_link(path, &b).ok().map(|()| b)
-        })
-        .collect();
-    let drop_backups = || {
-        for b in backups.iter().flatten() {
-            let _ = std::fs::remove_file(b);
-        }
-    };
-    for (k, ((path, _), tmp)) in files.iter().zip(&temps).enumerate() {
-        if let Err(e) = std::fs::rename(tmp, path) {
-            // Undo the renames already made.
-            for ((done, _), backup) in files[..k].iter().zip(&backups) {
-                match backup {
-                    Some(b) => {
-                        let _ = std::fs::rename(b, done);
-                    }
-                    None => {
-                        let _ = std::fs::remove_file(done);
-                    }
-                }
-            }
-            cleanup(&temps[k..]);
-            drop_backups();
-            return Err(GoldenError::io(path, e));
-        }
-    }
-    drop_backups();
-    Ok(())
+    output::write(path, Target::Owned, bytes).map_err(|e| match e {
+        OutputError::Io { source, .. } => GoldenError::io(target, source),
+        e => GoldenError::from(e),
+    })
 }
 
 /// Rewrite the golden files of `rec`'s scenario in `dir` from the recording, keeping the old
@@ -464,7 +421,11 @@ pub fn write_golden(dir: &Path, rec: &Recording) -> Result<BlessSummary, GoldenE
     };
     let trace = file::decimated_trace(&rec.file, every)?;
     let text = golden.to_toml();
-    write_all_atomic(&[(&mcap_path, &trace), (&toml_path, text.as_bytes())])?;
+    // Both files or neither: every temporary is complete before the first rename.
+    output::write_all_or_none(
+        &[(&mcap_path, &trace), (&toml_path, text.as_bytes())],
+        Target::Owned,
+    )?;
     let empty = BTreeMap::new();
     let old_metrics = old.as_ref().map_or(&empty, |o| &o.metrics);
     let mut changed = Vec::new();
