@@ -16,7 +16,7 @@ use flightbench_core::registry::Slot;
 use flightbench_core::sim::closed_loop::Frame;
 use foxglove::messages as fg;
 
-/// Simulation time [s] → MCAP log time [ns] from the fixed epoch t = 0 ↔ 0 ns.
+/// Simulation time \[s\] → MCAP log time \[ns\] from the fixed epoch t = 0 ↔ 0 ns.
 #[inline]
 pub fn time_ns(t_s: f64) -> u64 {
     // t_k = k·h ≥ 0 and finite for every logged sample; saturate otherwise.

@@ -19,7 +19,7 @@
 //!   app while a run flies (Foxglove WebSocket protocol), paced at real time.
 //! * [`read`] — the bench's own reader: streaming, CRC-checked, panic-free (memory bounded by a
 //!   chunk), strict or recovering what a truncated file holds (the `mcap` crate only parses
-//!   single records for it); [`export`] — message paths and CSV, streamed; [`recover`] — a
+//!   single records for it); [`export`] — message paths and CSV, streamed; [`mod@recover`] — a
 //!   valid, indexed file from a truncated or damaged one.
 //! * [`golden`] — golden-trace regression: checked-in goldens, comparison, diff reports, bless.
 //!

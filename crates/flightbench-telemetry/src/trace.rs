@@ -13,7 +13,7 @@ use prost_reflect::{DynamicMessage, Kind, ReflectMessage, Value};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-/// One signal: sample times [s] (shared by all columns of a topic) and values.
+/// One signal: sample times \[s\] (shared by all columns of a topic) and values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Column {
     pub t_s: Arc<Vec<f64>>,

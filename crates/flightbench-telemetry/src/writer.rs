@@ -1,7 +1,7 @@
 //! The MCAP sink: every channel of every frame to a zstd-chunked, fully indexed MCAP file.
 //!
 //! Hot path: messages are refilled in place ([`super::convert`]), encoded into one reused
-//! buffer and framed into the open chunk of the [`Container`] with pre-registered channel ids;
+//! buffer and framed into the open chunk of the container (`container`) with pre-registered channel ids;
 //! full chunks are compressed and written on a second thread unless
 //! [`McapOptions::compression_thread`] is off.
 //! A run ends with [`McapSink::finish`], which must be called explicitly — also after a
@@ -17,7 +17,7 @@
 //! regular file is written to a temporary `.NAME.tmp-PID` beside it and renamed into place
 //! only when complete; a failed or abandoned file's temporary is removed (so a full disk is not
 //! left full), and only a killed process leaves it behind — for `flightbench recover`
-//! ([`super::recover`]). A special file (`/dev/null`, a FIFO) is written in place: the writer
+//! ([`mod@super::recover`]). A special file (`/dev/null`, a FIFO) is written in place: the writer
 //! never seeks.
 
 use super::container::{ChunkOptions, Container, WorkerStopped};

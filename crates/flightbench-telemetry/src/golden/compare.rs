@@ -16,7 +16,7 @@ pub enum PathProblem {
     NotFinite,
     /// The path is in the golden trace but not in the actual run.
     Missing,
-    /// The actual run ends before the golden one (at this time [s]).
+    /// The actual run ends before the golden one (at this time \[s\]).
     EndsEarly { actual_end_s: f64 },
 }
 
@@ -26,7 +26,7 @@ pub struct PathFailure {
     /// Foxglove message path.
     pub path: String,
     pub problem: PathProblem,
-    /// Time of the worst deviation (the first failing sample for NaN/ends-early) [s].
+    /// Time of the worst deviation (the first failing sample for NaN/ends-early) \[s\].
     pub worst_t_s: f64,
     pub golden: f64,
     pub actual: f64,
@@ -34,7 +34,7 @@ pub struct PathFailure {
     pub band: f64,
     /// `|actual − golden|` at `worst_t_s`.
     pub deviation: f64,
-    /// First time the actual signal left the band [s].
+    /// First time the actual signal left the band \[s\].
     pub first_exit_t_s: f64,
     /// Failing golden samples / all golden samples.
     pub failing_samples: usize,

@@ -25,10 +25,10 @@ pub struct PathRule {
     pub abs: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rel: Option<f64>,
-    /// The actual signal may lag the golden one by up to this [s].
+    /// The actual signal may lag the golden one by up to this \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lag_s: Option<f64>,
-    /// The actual signal may lead the golden one by up to this [s].
+    /// The actual signal may lead the golden one by up to this \[s\].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lead_s: Option<f64>,
     /// Do not compare (and do not store in the golden trace).
@@ -111,7 +111,7 @@ impl MetricTolerance {
     }
 }
 
-/// One integration step of the built-in scenarios [s].
+/// One integration step of the built-in scenarios \[s\].
 const STEP_S: f64 = 0.005;
 
 /// The built-in path rules, in order (documented in the README's golden section).
