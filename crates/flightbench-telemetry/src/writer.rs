@@ -35,7 +35,9 @@ use flightbench_core::model::tables::GridExit;
 use flightbench_core::sim::closed_loop::Frame;
 use flightbench_core::sim::runner::{metric_sample, RunResult, Sink};
 use flightbench_core::sim::scenario::Scenario;
+use flightbench_io::clobber::Clobber;
 use flightbench_io::output::{self, OutputFile, Target};
+use flightbench_io::OutputError;
 use foxglove::messages::log::Level;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -247,9 +249,10 @@ pub struct McapSink<W: Write + Send + 'static> {
 }
 
 impl McapSink<BufWriter<File>> {
-    /// Start the file `path` (creating its parent directories) for a run of `scenario`, under
-    /// the output rule ([`flightbench_io::output`]) for a user-named file: refuses to replace
-    /// an existing file unless `force`. See [`McapSink::create_output`].
+    /// Start the file `path` (creating its parent directories) for a run of `scenario`, written
+    /// as [`McapSink::create_output`] writes it. Refuses to replace an existing file unless
+    /// `force`; the caller has checked `path` against its inputs and a campaign's files (a
+    /// campaign writes its own retained runs through this).
     pub fn create(
         path: &Path,
         force: bool,
@@ -257,7 +260,13 @@ impl McapSink<BufWriter<File>> {
         provenance: &Provenance,
         options: McapOptions,
     ) -> Result<Self, TelemetryError> {
-        Self::create_output(path, Target::user(force), scenario, provenance, options)
+        if !force && std::fs::symlink_metadata(path).is_ok() {
+            return Err(OutputError::from(Clobber::Exists {
+                output: path.to_path_buf(),
+            })
+            .into());
+        }
+        Self::create_output(path, Target::Owned, scenario, provenance, options)
     }
 
     /// Start the file `path` under the output rule with `target` saying whose file it is: a
