@@ -148,9 +148,10 @@ impl Classify for TelemetryError {
             T::Io { path, .. } => bad_input_if(cx.is_input(path)),
             T::Removed { error, .. } => error.outcome(cx),
             T::Clobber(c) => c.outcome(cx),
+            T::Output(o) => o.outcome(cx),
             // A refused output, an input that is no MCAP file at all, a bad message path or
             // option value.
-            T::Exists { .. }
+            T::SpecialOutput { .. }
             | T::Empty { .. }
             | T::NotMcap { .. }
             | T::BadPath { .. }
@@ -326,9 +327,9 @@ mod tests {
         };
         let full = TelemetryError::io("out.mcap", io(std::io::ErrorKind::StorageFull));
         assert_eq!(code(removed(full).into(), &["in.mcap"]), 1);
-        let exists = TelemetryError::Exists {
-            path: "out.mcap".into(),
-        };
+        let exists = TelemetryError::Clobber(Clobber::Exists {
+            output: "out.mcap".into(),
+        });
         assert_eq!(code(removed(exists).into(), &[]), 2);
     }
 
