@@ -3,7 +3,7 @@
 //! F-16 tables (`f16-herbst-case1`). Target: ≤ 25 ms per run on one core, on either airframe.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use flightbench::sim::runner::run_scenario;
+use flightbench::sim::runner::{run, RunOptions};
 use flightbench::sim::scenario::Scenario;
 use flightbench::sim::System;
 use std::hint::black_box;
@@ -24,11 +24,25 @@ fn closed_loop_benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("scenario_run");
     group.sample_size(20);
     group.bench_function("herbst_case1_30s_metrics", |b| {
-        b.iter(|| black_box(run_scenario(&sc, &mut []).expect("run").metrics.rmse_deg))
+        b.iter(|| {
+            black_box(
+                run(&sc, &RunOptions::default(), &mut [])
+                    .expect("run")
+                    .metrics
+                    .rmse_deg,
+            )
+        })
     });
     let f16 = Scenario::load("f16-herbst-case1", &[]).expect("built-in scenario");
     group.bench_function("f16_herbst_case1_30s_metrics", |b| {
-        b.iter(|| black_box(run_scenario(&f16, &mut []).expect("run").metrics.rmse_deg))
+        b.iter(|| {
+            black_box(
+                run(&f16, &RunOptions::default(), &mut [])
+                    .expect("run")
+                    .metrics
+                    .rmse_deg,
+            )
+        })
     });
     group.finish();
 }

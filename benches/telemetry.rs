@@ -6,7 +6,7 @@
 //! core; file ≤ 9 MB (the sizes are printed once).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use flightbench::sim::runner::run_scenario;
+use flightbench::sim::runner::{run, RunOptions};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 use std::hint::black_box;
@@ -15,7 +15,7 @@ use std::io::Cursor;
 fn logged_to_memory(sc: &Scenario, prov: &Provenance, options: McapOptions) -> usize {
     let mut sink =
         McapSink::new(Cursor::new(Vec::with_capacity(8 << 20)), sc, prov, options).expect("sink");
-    let result = run_scenario(sc, &mut [&mut sink]).expect("run");
+    let result = run(sc, &RunOptions::default(), &mut [&mut sink]).expect("run");
     let (_, out) = sink
         .finish_into_inner(&RunEnd::of(&result))
         .expect("finish");
@@ -62,7 +62,13 @@ fn telemetry_benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("telemetry");
     group.sample_size(10);
     group.bench_function("herbst_case1_30s_unlogged", |b| {
-        b.iter(|| black_box(run_scenario(&sc, &mut []).expect("run").steps))
+        b.iter(|| {
+            black_box(
+                run(&sc, &RunOptions::default(), &mut [])
+                    .expect("run")
+                    .steps,
+            )
+        })
     });
     for (name, options) in [
         ("herbst_case1_30s_mcap_memory", threaded),
@@ -84,7 +90,7 @@ fn telemetry_benches(c: &mut Criterion) {
     group.bench_function("herbst_case1_30s_mcap_file", |b| {
         b.iter(|| {
             let mut sink = McapSink::create(&path, true, &sc, &prov, threaded).expect("sink");
-            let result = run_scenario(&sc, &mut [&mut sink]).expect("run");
+            let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).expect("run");
             black_box(sink.finish_file(&RunEnd::of(&result)).expect("finish"))
         })
     });

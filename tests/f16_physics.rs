@@ -890,7 +890,13 @@ fn f16_closed_loop_aoa_ncea_stays_exactly_symmetric() {
         alpha_span = (alpha_span.0.min(s.alpha), alpha_span.1.max(s.alpha));
         n += 1;
     };
-    let r = flightbench::sim::runner::run_built(&sc, &built, &mut [&mut check]).unwrap();
+    use flightbench::sim::runner;
+    let r = runner::run(
+        &sc,
+        &runner::RunOptions::default().built(&built),
+        &mut [&mut check],
+    )
+    .unwrap();
     println!(
         "aoa-ncea on the F-16: {} ({} frames, alpha {:.2}..{:.2} deg, rmse {:.4} deg)",
         r.status,

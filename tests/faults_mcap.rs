@@ -7,7 +7,7 @@
 mod faults;
 
 use faults::{assert_no_panic, bin, flightbench, SmallFs};
-use flightbench::sim::runner::run_scenario;
+use flightbench::sim::runner::{run, RunOptions};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::read::{read_file, scan, Mode, Visitor};
 use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
@@ -88,7 +88,7 @@ fn the_library_sink_campaigns_retain_through_reports_a_full_disk_without_panicki
     ] {
         let mut sink =
             McapSink::create(&path, false, &sc, &Provenance::of_scenario(&sc), options).unwrap();
-        let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+        let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
         assert!(sink.samples() < 6001, "the sink stopped early at the error");
         println!(
             "compression thread {}: sink stopped after {} of 6001 samples",
@@ -133,7 +133,7 @@ fn a_full_fixed_size_output_is_an_error_and_an_absurd_chunk_size_is_refused() {
     ] {
         let out = std::io::Cursor::new(vec![0u8; 200_000].into_boxed_slice());
         let mut sink = McapSink::new(out, &sc, &prov, options).unwrap();
-        let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+        let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
         let err = sink
             .finish_into_inner(&RunEnd::of(&result))
             .expect_err("a truncated file must not be reported as written")
@@ -179,7 +179,7 @@ fn a_compression_thread_that_dies_is_an_error_naming_the_file() {
         McapOptions::default(),
     )
     .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
     assert_eq!(result.steps, 2000, "the run itself goes on");
     assert!(
         sink.samples() < 2001,
@@ -539,7 +539,7 @@ fn uncompressed_file() -> Vec<u8> {
         options,
     )
     .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
     let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).unwrap();
     out.into_inner()
 }

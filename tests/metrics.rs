@@ -83,7 +83,7 @@ fn constant_error_gives_that_rmse_and_max() {
     // Channel errors 1°, −2°, −2°/s: combined sqrt(1 + 4 + 4) = 3.
     assert_close("rmse_alpha", r.rmse_alpha_deg, 1.0, 1e-12);
     assert_close("rmse_beta", r.rmse_beta_deg, 2.0, 1e-12);
-    assert_close("rmse_ps", r.rmse_ps_dps, 2.0, 1e-12);
+    assert_close("rmse_ps", r.rmse_ps_deg_s, 2.0, 1e-12);
     assert_close("rmse", r.rmse_deg, 3.0, 1e-12);
     assert_close("max error", r.max_error_deg, 3.0, 1e-12);
     assert_close("max alpha error", r.max_alpha_error_deg, 1.0, 1e-12);
@@ -352,7 +352,7 @@ fn report_json_names_and_order_are_fixed() {
         "rmse_deg",
         "rmse_alpha_deg",
         "rmse_beta_deg",
-        "rmse_ps_dps",
+        "rmse_ps_deg_s",
         "max_error_deg",
         "max_alpha_error_deg",
         "ec_j",

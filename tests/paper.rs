@@ -1,7 +1,14 @@
 //! `flightbench paper`: every conclusion the bench is expected to reproduce holds, and the
 //! evaluation is discriminating (a degraded result makes the conclusion fail).
 
-use flightbench::paper::{self, evaluate};
+use flightbench::paper::{self, evaluate, Conclusion, CONCLUSIONS};
+
+/// The conclusion with stable id `id`.
+fn by_id<'a>(c: &'a [Conclusion], id: &str) -> &'a Conclusion {
+    c.iter()
+        .find(|c| c.id == id)
+        .unwrap_or_else(|| panic!("no conclusion `{id}`"))
+}
 
 #[test]
 fn expected_conclusions_hold_and_unreproduced_ones_are_marked() {
@@ -12,8 +19,8 @@ fn expected_conclusions_hold_and_unreproduced_ones_are_marked() {
         if c.expected {
             assert!(
                 c.holds,
-                "conclusion {} fails: {} — {}",
-                c.id, c.claim, c.evidence
+                "conclusion {} ({}) fails: {} — {}",
+                c.number, c.id, c.claim, c.evidence
             );
         }
         assert!(!c.evidence.is_empty());
@@ -24,10 +31,37 @@ fn expected_conclusions_hold_and_unreproduced_ones_are_marked() {
 }
 
 #[test]
+fn conclusions_have_unique_stable_ids_in_print_order() {
+    let mut ids: Vec<&str> = CONCLUSIONS.iter().map(|c| c.id).collect();
+    let n = ids.len();
+    ids.sort_unstable();
+    ids.dedup();
+    assert_eq!(ids.len(), n, "duplicate conclusion ids");
+    // Evaluated without any run, every conclusion is still there, by id and number, and fails.
+    let c = evaluate(&[]);
+    assert_eq!(c.len(), CONCLUSIONS.len());
+    for (i, (c, d)) in c.iter().zip(&CONCLUSIONS).enumerate() {
+        assert_eq!((c.id, c.number, c.claim.as_str()), (d.id, i + 1, d.claim));
+        assert!(!c.holds);
+    }
+    for id in [
+        "every-run-completes",
+        "ncea-beats-cea-rmse",
+        "ncea-beats-cea-ec",
+        "herbst-thrust-vectoring-above-55",
+        "table2-cea-ordering",
+        "table2-ncea-margins",
+    ] {
+        by_id(&c, id);
+    }
+    assert!(!by_id(&c, "table2-ncea-margins").expected);
+}
+
+#[test]
 fn evaluation_detects_a_degraded_controller() {
     let cmp = paper::compare().unwrap();
     let mut runs = cmp.runs.clone();
-    // Make NCEA's tracking worse than CEA case 3's: conclusion 2 must fail.
+    // Make NCEA's tracking worse than CEA case 3's: the tracking conclusion must fail.
     let cea3 = runs
         .iter()
         .find(|r| r.result.scenario == "aoa-cea3")
@@ -41,10 +75,7 @@ fn evaluation_detects_a_degraded_controller() {
         .unwrap();
     n.result.metrics.rmse_deg = cea3 * 1.01;
     let c = evaluate(&runs);
-    let tracking = c
-        .iter()
-        .find(|c| c.claim.contains("command tracking"))
-        .unwrap();
+    let tracking = by_id(&c, "ncea-beats-cea-rmse");
     assert!(!tracking.holds, "{}", tracking.evidence);
     // A surface commanded above 55° breaks the thrust-vectoring-only conclusion.
     let mut runs = cmp.runs.clone();
@@ -54,12 +85,7 @@ fn evaluation_detects_a_degraded_controller() {
         .unwrap();
     h.details.max_surface_cmd_above_55_rad = 1e-9;
     let c = evaluate(&runs);
-    assert!(
-        !c.iter()
-            .find(|c| c.claim.contains("above 55"))
-            .unwrap()
-            .holds
-    );
+    assert!(!by_id(&c, "herbst-thrust-vectoring-above-55").holds);
     // A missing run fails its conclusions rather than dropping them.
     let runs: Vec<_> = cmp
         .runs

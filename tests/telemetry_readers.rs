@@ -9,7 +9,7 @@
 //! one is missing the test fails with that command: it never passes without having read.
 
 use flightbench::sim::closed_loop::Frame;
-use flightbench::sim::runner::run_scenario;
+use flightbench::sim::runner::{run, RunOptions};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::topics::state_vector_paths;
 use flightbench::telemetry::{McapOptions, McapSink, Provenance, RunEnd};
@@ -39,7 +39,7 @@ fn fixture() -> &'static (PathBuf, PathBuf) {
         .unwrap();
         let mut frames: Vec<Frame> = Vec::new();
         let mut rec = |f: &Frame| frames.push(*f);
-        let result = run_scenario(&sc, &mut [&mut sink, &mut rec]).unwrap();
+        let result = run(&sc, &RunOptions::default(), &mut [&mut sink, &mut rec]).unwrap();
         let summary = sink.finish_file(&RunEnd::of(&result)).unwrap();
         let at = |t_s: f64| {
             frames

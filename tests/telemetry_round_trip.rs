@@ -9,7 +9,7 @@
 use flightbench::metrics::MomentEffectiveness;
 use flightbench::model::atmosphere::G0;
 use flightbench::sim::closed_loop::{Frame, N_CLOSED};
-use flightbench::sim::runner::{run_scenario, run_scenario_until, RunResult};
+use flightbench::sim::runner::{run, RunOptions, RunResult};
 use flightbench::sim::scenario::Scenario;
 use flightbench::telemetry::convert::{enu_flu_quaternion, time_ns};
 use flightbench::telemetry::export::{read_paths, MessagePath};
@@ -60,8 +60,12 @@ fn logged_run(
             stop.store(true, Ordering::Relaxed);
         }
     };
-    let result =
-        run_scenario_until(&sc, &mut [&mut sink, &mut recorder], Some(&stop)).expect("run");
+    let result = run(
+        &sc,
+        &RunOptions::default().stop(&stop),
+        &mut [&mut sink, &mut recorder],
+    )
+    .expect("run");
     let summary = sink.finish_file(&RunEnd::of(&result)).expect("finish");
     let file = read_file(&path).expect("read back");
     Logged {
@@ -535,7 +539,7 @@ fn saturation_and_blend_out_events_are_logged() {
         McapOptions::default(),
     )
     .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
     let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).unwrap();
     let file = flightbench::telemetry::read::read_bytes(
         std::path::Path::new("herbst-saturation.mcap"),
@@ -607,7 +611,7 @@ fn the_foxglove_layout_names_only_paths_that_exist_in_a_run() {
         McapOptions::default(),
     )
     .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
     let (_, out) = sink.finish_into_inner(&RunEnd::of(&result)).unwrap();
     let file = flightbench::telemetry::read::read_bytes(
         std::path::Path::new("short.mcap"),
@@ -677,7 +681,12 @@ fn full_and_decimated(
     let (mut full, mut decimated) = (sink(1), sink(every));
     let mut frames = Vec::new();
     let mut recorder = |f: &Frame| frames.push(*f);
-    let result = run_scenario(&sc, &mut [&mut full, &mut decimated, &mut recorder]).expect("run");
+    let result = run(
+        &sc,
+        &RunOptions::default(),
+        &mut [&mut full, &mut decimated, &mut recorder],
+    )
+    .expect("run");
     let end = RunEnd::of(&result);
     let read = |s: McapSink<Cursor<Vec<u8>>>, what: &str| {
         let (_, out) = s.finish_into_inner(&end).expect("finish");
@@ -804,7 +813,7 @@ fn chunks_compressed_on_a_second_thread_are_the_same_bytes() {
         );
         let write = |options: McapOptions| {
             let mut sink = McapSink::new(Cursor::new(Vec::new()), &sc, &prov, options).unwrap();
-            let r = run_scenario(&sc, &mut [&mut sink]).expect("run");
+            let r = run(&sc, &RunOptions::default(), &mut [&mut sink]).expect("run");
             let (summary, out) = sink.finish_into_inner(&RunEnd::of(&r)).unwrap();
             (r, summary, out.into_inner())
         };
@@ -859,7 +868,7 @@ fn a_channel_sink_receives_the_files_messages() {
     .unwrap();
     sink.add_channel_sink(Box::new(Collect(seen.clone())))
         .unwrap();
-    let result = run_scenario(&sc, &mut [&mut sink]).unwrap();
+    let result = run(&sc, &RunOptions::default(), &mut [&mut sink]).unwrap();
     sink.finish_file(&RunEnd::of(&result)).unwrap();
     let file = read_file(&path).unwrap();
     let seen = seen.lock().unwrap();

@@ -43,7 +43,7 @@ pub fn run(args: &PaperArgs) -> anyhow::Result<i32> {
     }
     println!("\nThe paper's conclusions on this bench (surrogate | F-16):");
     for (a, b) in cmp.conclusions.iter().zip(&cmp.conclusions_f16) {
-        println!("  [{} | {}] {:>2}. {}", mark(a), mark(b), a.id, a.claim);
+        println!("  [{} | {}] {:>2}. {}", mark(a), mark(b), a.number, a.claim);
         println!("        surrogate: {}", a.evidence);
         println!("        F-16:      {}", b.evidence);
     }

@@ -1,7 +1,7 @@
 //! `flightbench run` and `flightbench list`.
 
 use flightbench_core::metrics::MetricReport;
-use flightbench_core::sim::runner::{run_scenario, run_scenario_until, RunResult, Sink};
+use flightbench_core::sim::runner::{self, RunOptions, RunResult, Sink};
 use flightbench_core::sim::scenario::{Scenario, ScenarioError};
 use flightbench_io::signals::Interrupt;
 use flightbench_telemetry::live::{self, LiveServer, LiveSink};
@@ -90,7 +90,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<i32> {
                 }
                 (Some(stopped(result, &interrupt)?), interrupt.exit_code())
             }
-            None => (Some(run_scenario(&sc, &mut [])?), None),
+            None => (
+                Some(runner::run(&sc, &RunOptions::default(), &mut [])?),
+                None,
+            ),
         }
     };
     // Stopped before it started (a live view waiting for its viewer).
@@ -161,7 +164,11 @@ fn fly<S: Finish>(
     mut sink: S,
     interrupt: &Interrupt,
 ) -> anyhow::Result<(Result<RunResult, ScenarioError>, Option<WriteSummary>)> {
-    let result = run_scenario_until(sc, &mut [&mut sink], Some(interrupt.flag()));
+    let result = runner::run(
+        sc,
+        &RunOptions::default().stop(interrupt.flag()),
+        &mut [&mut sink],
+    );
     let end = match &result {
         Ok(r) => RunEnd::of(r),
         Err(e) => RunEnd::Failed(e.to_string()),
@@ -300,7 +307,7 @@ pub fn print_table(r: &RunResult, airframe: &str) {
     println!("  airframe {airframe}");
     println!(
         "  rmse_deg               {:>10.4}   (alpha {:.4} deg, beta {:.4} deg, ps {:.4} deg/s)",
-        m.rmse_deg, m.rmse_alpha_deg, m.rmse_beta_deg, m.rmse_ps_dps
+        m.rmse_deg, m.rmse_alpha_deg, m.rmse_beta_deg, m.rmse_ps_deg_s
     );
     println!(
         "  max_error_deg          {:>10.4}   (max alpha error {:.4} deg)",

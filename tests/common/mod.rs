@@ -63,7 +63,7 @@ pub fn assert_rel(what: &str, got: f64, expected: f64, rel: f64, floor: f64) {
 }
 
 use flightbench::sim::closed_loop::Frame;
-use flightbench::sim::runner::{run_scenario, RunResult};
+use flightbench::sim::runner::{run, RunOptions, RunResult};
 use flightbench::sim::scenario::Scenario;
 
 /// Run a built-in scenario (with overrides) and keep every frame.
@@ -72,7 +72,8 @@ pub fn run_with_frames(name: &str, overrides: &[&str]) -> (RunResult, Vec<Frame>
     let sc = Scenario::load(name, &ov).unwrap_or_else(|e| panic!("{name}: {e}"));
     let mut frames = Vec::with_capacity(6001);
     let mut sink = |f: &Frame| frames.push(*f);
-    let r = run_scenario(&sc, &mut [&mut sink]).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let r = run(&sc, &RunOptions::default(), &mut [&mut sink])
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     (r, frames)
 }
 
@@ -80,7 +81,7 @@ pub fn run_with_frames(name: &str, overrides: &[&str]) -> (RunResult, Vec<Frame>
 pub fn run_metrics(name: &str, overrides: &[&str]) -> RunResult {
     let ov: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let sc = Scenario::load(name, &ov).unwrap_or_else(|e| panic!("{name}: {e}"));
-    run_scenario(&sc, &mut []).unwrap_or_else(|e| panic!("{name}: {e}"))
+    run(&sc, &RunOptions::default(), &mut []).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 /// Running the `flightbench` binary in black-box tests.

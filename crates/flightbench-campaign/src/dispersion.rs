@@ -198,7 +198,7 @@ impl Target {
                 Some(a) => *a = v,
                 None => return Err(format!("no actuator {i}")),
             },
-            Target::ThrustScale => spec.thrust.set_scale(v)?,
+            Target::ThrustScale => spec.thrust.set_scale(v).map_err(|e| e.to_string())?,
             Target::InitialAltitudeM => spec.initial.altitude_m = v,
             Target::InitialAlphaDeg => spec.initial.alpha_deg = v,
             Target::CommandPeak(c) => {

@@ -5,7 +5,7 @@
 //! A campaign run *is* a single run with a dispersion applied: run `i` draws its parameters
 //! from the random stream (campaign seed, `i`) ([`seed`]), writes them into the typed fields
 //! of the base [`ScenarioSpec`](flightbench_core::sim::scenario::ScenarioSpec) ([`dispersion`]) and flies
-//! it with [`flightbench_core::sim::runner::run_built`], the same path as `flightbench run`. Its record
+//! it with [`flightbench_core::sim::runner::run`], the same path as `flightbench run`. Its record
 //! is therefore a pure function of (spec, `i`): bit-identical whatever the thread count, shard
 //! split or execution order, and `campaign rerun` reproduces it exactly.
 //!

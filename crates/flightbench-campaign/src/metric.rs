@@ -2,10 +2,11 @@
 //! statistics, verdicts and CSV columns.
 //!
 //! Every numeric field of [`MetricReport`] has exactly one [`Metric`]; its name is the field's
-//! JSON path (`rmse_deg`, `actuators.dyl.longest_sat_s`). A spec that names a metric is parsed
-//! into this enum when it is loaded, so a misspelt name is an error, never a silent miss.
+//! JSON path (`rmse_deg`, `actuators.dyl.longest_sat_s`), taken from the one table of metric
+//! names, [`catalog`]. A spec that names a metric is parsed into this enum when it is loaded,
+//! so a misspelt name is an error, never a silent miss.
 
-use flightbench_core::metrics::{ActuatorSaturation, MetricReport};
+use flightbench_core::metrics::{catalog, ActuatorSaturation, MetricReport};
 use flightbench_core::model::airframe::{ACTUATOR_NAMES, N_ACT};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -15,7 +16,7 @@ pub enum ScalarMetric {
     RmseDeg,
     RmseAlphaDeg,
     RmseBetaDeg,
-    RmsePsDps,
+    RmsePsDegS,
     MaxErrorDeg,
     MaxAlphaErrorDeg,
     EcJ,
@@ -38,32 +39,32 @@ pub enum ScalarMetric {
     TFinalS,
 }
 
-/// Scalar metrics with their names, in report order.
+/// Scalar metrics with their names (from [`catalog::SCALARS`]), in report order.
 pub const SCALAR_METRICS: [(ScalarMetric, &str); 24] = [
-    (ScalarMetric::RmseDeg, "rmse_deg"),
-    (ScalarMetric::RmseAlphaDeg, "rmse_alpha_deg"),
-    (ScalarMetric::RmseBetaDeg, "rmse_beta_deg"),
-    (ScalarMetric::RmsePsDps, "rmse_ps_dps"),
-    (ScalarMetric::MaxErrorDeg, "max_error_deg"),
-    (ScalarMetric::MaxAlphaErrorDeg, "max_alpha_error_deg"),
-    (ScalarMetric::EcJ, "ec_j"),
-    (ScalarMetric::EcUdJ, "ec_ud_j"),
-    (ScalarMetric::MaxDeDeg, "max_de_deg"),
-    (ScalarMetric::MaxDzDeg, "max_dz_deg"),
-    (ScalarMetric::MaxDyDeg, "max_dy_deg"),
-    (ScalarMetric::ManifoldTimeS, "manifold_time_s"),
-    (ScalarMetric::ManifoldTimeW1S, "manifold_time_w1_s"),
-    (ScalarMetric::ManifoldTimeW2S, "manifold_time_w2_s"),
-    (ScalarMetric::ManifoldTimeD1S, "manifold_time_d1_s"),
-    (ScalarMetric::ManifoldTimeD2S, "manifold_time_d2_s"),
-    (ScalarMetric::TrackChangeDeg, "track_change_deg"),
-    (ScalarMetric::MaxAlphaDeg, "max_alpha_deg"),
-    (ScalarMetric::MinVtMS, "min_vt_m_s"),
-    (ScalarMetric::MaxVtMS, "max_vt_m_s"),
-    (ScalarMetric::MaxQbarPa, "max_qbar_pa"),
-    (ScalarMetric::TimeOutsideTablesS, "time_outside_tables_s"),
-    (ScalarMetric::Samples, "samples"),
-    (ScalarMetric::TFinalS, "t_final_s"),
+    (ScalarMetric::RmseDeg, catalog::SCALARS[0].name),
+    (ScalarMetric::RmseAlphaDeg, catalog::SCALARS[1].name),
+    (ScalarMetric::RmseBetaDeg, catalog::SCALARS[2].name),
+    (ScalarMetric::RmsePsDegS, catalog::SCALARS[3].name),
+    (ScalarMetric::MaxErrorDeg, catalog::SCALARS[4].name),
+    (ScalarMetric::MaxAlphaErrorDeg, catalog::SCALARS[5].name),
+    (ScalarMetric::EcJ, catalog::SCALARS[6].name),
+    (ScalarMetric::EcUdJ, catalog::SCALARS[7].name),
+    (ScalarMetric::MaxDeDeg, catalog::SCALARS[8].name),
+    (ScalarMetric::MaxDzDeg, catalog::SCALARS[9].name),
+    (ScalarMetric::MaxDyDeg, catalog::SCALARS[10].name),
+    (ScalarMetric::ManifoldTimeS, catalog::SCALARS[11].name),
+    (ScalarMetric::ManifoldTimeW1S, catalog::SCALARS[12].name),
+    (ScalarMetric::ManifoldTimeW2S, catalog::SCALARS[13].name),
+    (ScalarMetric::ManifoldTimeD1S, catalog::SCALARS[14].name),
+    (ScalarMetric::ManifoldTimeD2S, catalog::SCALARS[15].name),
+    (ScalarMetric::TrackChangeDeg, catalog::SCALARS[16].name),
+    (ScalarMetric::MaxAlphaDeg, catalog::SCALARS[17].name),
+    (ScalarMetric::MinVtMS, catalog::SCALARS[18].name),
+    (ScalarMetric::MaxVtMS, catalog::SCALARS[19].name),
+    (ScalarMetric::MaxQbarPa, catalog::SCALARS[20].name),
+    (ScalarMetric::TimeOutsideTablesS, catalog::SCALARS[21].name),
+    (ScalarMetric::Samples, catalog::SCALARS[22].name),
+    (ScalarMetric::TFinalS, catalog::SCALARS[23].name),
 ];
 
 /// The per-actuator saturation statistics (MODEL.md §9).
@@ -76,24 +77,18 @@ pub enum SatField {
     MaxCmdGapDeg,
 }
 
-/// Saturation fields with their names, in report order.
+/// Saturation fields with their names (from [`catalog::SATURATION`]), in report order.
 pub const SAT_FIELDS: [(SatField, &str); 5] = [
-    (SatField::MagSatFraction, "mag_sat_fraction"),
-    (SatField::RateSatFraction, "rate_sat_fraction"),
-    (SatField::SatEpisodes, "sat_episodes"),
-    (SatField::LongestSatS, "longest_sat_s"),
-    (SatField::MaxCmdGapDeg, "max_cmd_gap_deg"),
+    (SatField::MagSatFraction, catalog::SATURATION[0].name),
+    (SatField::RateSatFraction, catalog::SATURATION[1].name),
+    (SatField::SatEpisodes, catalog::SATURATION[2].name),
+    (SatField::LongestSatS, catalog::SATURATION[3].name),
+    (SatField::MaxCmdGapDeg, catalog::SATURATION[4].name),
 ];
 
 impl SatField {
     fn value(self, a: &ActuatorSaturation) -> f64 {
-        match self {
-            SatField::MagSatFraction => a.mag_sat_fraction,
-            SatField::RateSatFraction => a.rate_sat_fraction,
-            SatField::SatEpisodes => a.sat_episodes as f64,
-            SatField::LongestSatS => a.longest_sat_s,
-            SatField::MaxCmdGapDeg => a.max_cmd_gap_deg,
-        }
+        (catalog::SATURATION[self as usize].value)(a)
     }
 }
 
@@ -150,41 +145,17 @@ impl Metric {
         }
     }
 
-    /// Parse a metric name.
+    /// Parse a metric name; a former spelling ([`catalog::current_name`], e.g. `rmse_ps_dps`)
+    /// names the same metric as the current one.
     pub fn parse(name: &str) -> Option<Metric> {
+        let name = catalog::current_name(name).unwrap_or(name);
         Metric::all().into_iter().find(|m| m.name() == name)
     }
 
     /// The value in a report; `None` for a convergence time that is "never".
     pub fn value(&self, r: &MetricReport) -> Option<f64> {
-        use ScalarMetric as S;
         match self {
-            Metric::Scalar(m) => match m {
-                S::RmseDeg => Some(r.rmse_deg),
-                S::RmseAlphaDeg => Some(r.rmse_alpha_deg),
-                S::RmseBetaDeg => Some(r.rmse_beta_deg),
-                S::RmsePsDps => Some(r.rmse_ps_dps),
-                S::MaxErrorDeg => Some(r.max_error_deg),
-                S::MaxAlphaErrorDeg => Some(r.max_alpha_error_deg),
-                S::EcJ => Some(r.ec_j),
-                S::EcUdJ => Some(r.ec_ud_j),
-                S::MaxDeDeg => Some(r.max_de_deg),
-                S::MaxDzDeg => Some(r.max_dz_deg),
-                S::MaxDyDeg => Some(r.max_dy_deg),
-                S::ManifoldTimeS => r.manifold_time_s,
-                S::ManifoldTimeW1S => r.manifold_time_w1_s,
-                S::ManifoldTimeW2S => r.manifold_time_w2_s,
-                S::ManifoldTimeD1S => r.manifold_time_d1_s,
-                S::ManifoldTimeD2S => r.manifold_time_d2_s,
-                S::TrackChangeDeg => Some(r.track_change_deg),
-                S::MaxAlphaDeg => Some(r.max_alpha_deg),
-                S::MinVtMS => Some(r.min_vt_m_s),
-                S::MaxVtMS => Some(r.max_vt_m_s),
-                S::MaxQbarPa => Some(r.max_qbar_pa),
-                S::TimeOutsideTablesS => Some(r.time_outside_tables_s),
-                S::Samples => Some(r.samples as f64),
-                S::TFinalS => Some(r.t_final_s),
-            },
+            Metric::Scalar(m) => (catalog::SCALARS[*m as usize].value)(r),
             Metric::Actuator { actuator, field } => r
                 .actuators
                 .entries()

@@ -7,7 +7,7 @@ use super::metric::Metric;
 use super::seed::RunRng;
 use super::spec::Campaign;
 use flightbench_core::metrics::MetricReport;
-use flightbench_core::sim::runner::{run_built, RunResult, Sink};
+use flightbench_core::sim::runner::{self, RunResult, Sink};
 use flightbench_core::sim::scenario::Scenario;
 use flightbench_core::sim::steps_for;
 use serde::{Deserialize, Serialize};
@@ -201,7 +201,11 @@ fn fly(
         t.set_limits(built.closed_loop.plant.airframe.act_mag_limit);
         all.push(t as &mut dyn Sink);
     }
-    let result = match run_built(&scenario, &built, &mut all) {
+    let result = match runner::run(
+        &scenario,
+        &runner::RunOptions::default().built(&built),
+        &mut all,
+    ) {
         Ok(r) => r,
         Err(e) => return (invalid(e.to_string()), None),
     };

@@ -86,24 +86,9 @@ fn thin<T: Copy>(items: &[T], cap: usize) -> Vec<T> {
     items.iter().step_by(step).copied().collect()
 }
 
-/// The unit of a metric, from its name's suffix.
+/// The unit of a metric, from the metric catalog (empty for a name that is no metric).
 pub(crate) fn unit(metric: &str) -> &'static str {
-    let m = metric.rsplit('.').next().unwrap_or(metric);
-    for (suffix, unit) in [
-        ("_deg", "deg"),
-        ("_dps", "deg/s"),
-        ("_s", "s"),
-        ("_j", "J"),
-        ("_pa", "Pa"),
-        ("_m_s", "m/s"),
-        ("_fraction", "fraction"),
-        ("episodes", "count"),
-    ] {
-        if m.ends_with(suffix) {
-            return unit;
-        }
-    }
-    ""
+    flightbench_core::metrics::catalog::unit_of(metric).unwrap_or("")
 }
 
 /// `name [unit]`.
@@ -1240,6 +1225,8 @@ mod tests {
             "actuators.dyl.longest_sat_s [s]"
         );
         assert_eq!(label("ec_j"), "ec_j [J]");
+        assert_eq!(label("rmse_ps_deg_s"), "rmse_ps_deg_s [deg/s]");
+        assert_eq!(label("min_vt_m_s"), "min_vt_m_s [m/s]");
         let flat: Vec<f64> = (1..=100).map(|i| 1.0 + i as f64 / 100.0).collect();
         assert!(!skewed(&flat));
         let mut tail = flat.clone();

@@ -10,6 +10,7 @@ use std::path::Path;
 
 /// A configuration problem, always naming the document it was found in.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// The file could not be read.
     #[error("{file}: cannot read file: {message}")]
@@ -57,7 +58,7 @@ pub fn parse_toml<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, Conf
 }
 
 /// Read a file and parse it with [`parse_toml`].
-pub fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String), ConfigError> {
+pub(crate) fn load_toml<T: DeserializeOwned>(path: &Path) -> Result<(T, String), ConfigError> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
         file: file.clone(),
@@ -74,7 +75,7 @@ fn backticked_after<'a>(message: &'a str, prefix: &str) -> Option<&'a str> {
 }
 
 /// The field name in a serde "unknown field `name`, expected …" message.
-pub fn unknown_field_name(message: &str) -> Option<String> {
+pub(crate) fn unknown_field_name(message: &str) -> Option<String> {
     backticked_after(message, "unknown field ").map(str::to_string)
 }
 

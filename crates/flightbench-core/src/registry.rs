@@ -486,7 +486,7 @@ pub const FIRST_CONTROL_SLOT: Slot = Slot::SigmaHat;
 pub const N_PLANT_STATES: usize = FIRST_CONTROL_SLOT.offset();
 
 /// The names of the first `N` states, at compile time (the plant's, or all of them).
-pub const fn first_state_names<const N: usize>() -> [&'static str; N] {
+pub(crate) const fn first_state_names<const N: usize>() -> [&'static str; N] {
     let mut out = [""; N];
     let (mut i, mut k) = (0, 0);
     while k < Slot::ALL.len() && i < N {

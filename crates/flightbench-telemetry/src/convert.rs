@@ -316,7 +316,7 @@ impl StepMessages {
         m.rmse_deg = f(r.rmse_deg);
         m.rmse_alpha_deg = f(r.rmse_alpha_deg);
         m.rmse_beta_deg = f(r.rmse_beta_deg);
-        m.rmse_ps_deg_s = f(r.rmse_ps_dps);
+        m.rmse_ps_deg_s = f(r.rmse_ps_deg_s);
         m.max_error_deg = f(r.max_error_deg);
         m.max_alpha_error_deg = f(r.max_alpha_error_deg);
         m.ec_j = f(r.ec_j);

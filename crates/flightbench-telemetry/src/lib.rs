@@ -19,14 +19,14 @@
 //!   [`recover`] — a valid, indexed file from a truncated or damaged one.
 //!
 //! ```no_run
-//! use flightbench_core::sim::runner::run_scenario;
+//! use flightbench_core::sim::runner::{run, RunOptions};
 //! use flightbench_core::sim::scenario::Scenario;
 //! use flightbench_telemetry::{McapOptions, McapSink, Provenance, RunEnd};
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
 //! let sc = Scenario::load("herbst-case1", &[])?;
 //! let path = std::path::Path::new("runs/herbst-case1.mcap");
 //! let mut sink = McapSink::create(path, false, &sc, &Provenance::of_scenario(&sc), McapOptions::default())?;
-//! let result = run_scenario(&sc, &mut [&mut sink]);
+//! let result = run(&sc, &RunOptions::default(), &mut [&mut sink]);
 //! let end = match &result {
 //!     Ok(r) => RunEnd::of(r),
 //!     Err(e) => RunEnd::Failed(e.to_string()),

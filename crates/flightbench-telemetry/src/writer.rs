@@ -964,7 +964,7 @@ fn empty_report() -> MetricReport {
         rmse_deg: 0.0,
         rmse_alpha_deg: 0.0,
         rmse_beta_deg: 0.0,
-        rmse_ps_dps: 0.0,
+        rmse_ps_deg_s: 0.0,
         max_error_deg: 0.0,
         max_alpha_error_deg: 0.0,
         ec_j: 0.0,

@@ -113,7 +113,7 @@ pub const fn at_rest(value: f64) -> (f64, f64) {
 
 /// [`at_rest`] for `N` channels: `(values, 0)`.
 #[inline]
-pub const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N]) {
+pub(crate) const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N]) {
     (values, [0.0; N])
 }
 
@@ -121,7 +121,7 @@ pub const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N])
 /// `u_c_ddot = 2 zeta wn [ S_R( (wn/(2 zeta)) (S_M(u_d) − u_c) ) − u_c_dot ]`, with magnitude
 /// limit `mag_limit` (M, same unit as `u_c`) and rate limit `rate_limit` (R, per second).
 #[inline]
-pub fn limited_acceleration(
+pub(crate) fn limited_acceleration(
     filter: &SecondOrderFilter,
     mag_limit: f64,
     rate_limit: f64,
@@ -229,7 +229,7 @@ impl LimitedCommandFilter {
 /// Overshoot of `u_c` beyond a held target after a rate-limited approach at rate `rate_limit`
 /// (see [`LimitedCommandFilter::overshoots_rad`]); 0 for `zeta ≥ 1` (no oscillatory mode, and the
 /// entry velocity `k e0` is below the slow mode's `e0 wn/(zeta + sqrt(zeta² − 1))`).
-pub fn overshoot_after_rate_limit(filter: &SecondOrderFilter, rate_limit: f64) -> f64 {
+pub(crate) fn overshoot_after_rate_limit(filter: &SecondOrderFilter, rate_limit: f64) -> f64 {
     let (zeta, wn) = (filter.zeta, filter.wn_rad_s);
     if zeta.is_nan() || zeta <= 0.0 || zeta >= 1.0 {
         return 0.0;

@@ -122,7 +122,11 @@ pub struct Shared {
 
 /// [`evaluate`] with the quantities of [`Shared`] already computed at `m`, if available.
 #[inline]
-pub fn evaluate_with(af: &Airframe, m: &Measured, shared: Option<&Shared>) -> ModelFunctions {
+pub(crate) fn evaluate_with(
+    af: &Airframe,
+    m: &Measured,
+    shared: Option<&Shared>,
+) -> ModelFunctions {
     let c = &af.inertia;
     let mass = af.mass_kg;
     let vt = m.vt;

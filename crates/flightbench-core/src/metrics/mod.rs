@@ -20,6 +20,7 @@
 //! Units: samples carry SI values (rad, rad/s, N m, Pa); the report is in the units its field
 //! names state (deg, deg/s, J, s, m/s, Pa).
 
+pub mod catalog;
 pub mod energy;
 pub mod flight;
 pub mod manifold;
@@ -122,6 +123,7 @@ impl MetricSample {
 
 /// Why the accumulator refused a configuration, a sample, or a report.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum MetricsError {
     /// The sample step h must be finite and > 0.
     #[error("metrics: sample step h = {step_h_s} s must be finite and > 0")]
@@ -147,7 +149,8 @@ pub enum MetricsError {
 }
 
 /// The metrics of one run (MODEL.md §9), serialised with these field names in this order.
-/// `None` convergence times are "never" (`null` in JSON).
+/// `None` convergence times are "never" (`null` in JSON). Every field is named, with its unit
+/// and meaning, in [`catalog`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricReport {
@@ -155,7 +158,9 @@ pub struct MetricReport {
     pub rmse_deg: f64,
     pub rmse_alpha_deg: f64,
     pub rmse_beta_deg: f64,
-    pub rmse_ps_dps: f64,
+    /// Read under its former name too (run records and goldens written before the rename).
+    #[serde(alias = "rmse_ps_dps")]
+    pub rmse_ps_deg_s: f64,
     /// `max_k sqrt(e_alpha² + e_beta² + e_ps²)` (A16).
     pub max_error_deg: f64,
     /// `max_k |alpha − alpha_r|`.
@@ -327,7 +332,7 @@ impl Metrics {
             rmse_deg: tr.rmse_deg,
             rmse_alpha_deg: tr.rmse_alpha_deg,
             rmse_beta_deg: tr.rmse_beta_deg,
-            rmse_ps_dps: tr.rmse_ps_dps,
+            rmse_ps_deg_s: tr.rmse_ps_deg_s,
             max_error_deg: tr.max_error_deg,
             max_alpha_error_deg: tr.max_alpha_error_deg,
             ec_j: self.ec_uc.value(),

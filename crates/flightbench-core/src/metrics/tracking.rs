@@ -17,7 +17,7 @@ pub struct TrackingSummary {
     pub rmse_deg: f64,
     pub rmse_alpha_deg: f64,
     pub rmse_beta_deg: f64,
-    pub rmse_ps_dps: f64,
+    pub rmse_ps_deg_s: f64,
     pub max_error_deg: f64,
     pub max_alpha_error_deg: f64,
 }
@@ -45,7 +45,7 @@ impl TrackingAccumulator {
             rmse_deg: ((a + b + p) / n).sqrt(),
             rmse_alpha_deg: (a / n).sqrt(),
             rmse_beta_deg: (b / n).sqrt(),
-            rmse_ps_dps: (p / n).sqrt(),
+            rmse_ps_deg_s: (p / n).sqrt(),
             max_error_deg: self.max_error_deg,
             max_alpha_error_deg: self.max_alpha_error_deg,
         }

@@ -20,7 +20,7 @@ pub fn smoothstep(a: f64, a0: f64, a1: f64) -> f64 {
 
 /// Derivative of [`smoothstep`] with respect to `a`.
 #[inline]
-pub fn smoothstep_deriv(a: f64, a0: f64, a1: f64) -> f64 {
+pub(crate) fn smoothstep_deriv(a: f64, a0: f64, a1: f64) -> f64 {
     let y = (a - a0) / (a1 - a0);
     if y <= 0.0 || y >= 1.0 {
         0.0
@@ -31,7 +31,7 @@ pub fn smoothstep_deriv(a: f64, a0: f64, a1: f64) -> f64 {
 
 /// Logistic `LG(a; ac, w) = 1 / (1 + exp(−(a − ac)/w))` (§4).
 #[inline]
-pub fn logistic(a: f64, ac: f64, w: f64) -> f64 {
+pub(crate) fn logistic(a: f64, ac: f64, w: f64) -> f64 {
     1.0 / (1.0 + (-(a - ac) / w).exp())
 }
 
@@ -43,7 +43,7 @@ pub fn separation(alpha: f64) -> f64 {
 
 /// `S2060(a) = SS(a; 20°, 60°)` (§4).
 #[inline]
-pub fn s2060(alpha: f64) -> f64 {
+pub(crate) fn s2060(alpha: f64) -> f64 {
     smoothstep(alpha, 20.0 * DEG, 60.0 * DEG)
 }
 
@@ -127,7 +127,13 @@ pub fn nominal(
 }
 
 /// [`nominal`] with the angles' sines and cosines precomputed.
-pub fn nominal_trig(tr: &Trig, phat: f64, qhat: f64, rhat: f64, de: f64) -> NominalCoefficients {
+pub(crate) fn nominal_trig(
+    tr: &Trig,
+    phat: f64,
+    qhat: f64,
+    rhat: f64,
+    de: f64,
+) -> NominalCoefficients {
     let alpha = tr.alpha;
     let (sa, ca, sb, cb) = (tr.sa, tr.ca, tr.sb, tr.cb);
     let fs = separation(alpha);

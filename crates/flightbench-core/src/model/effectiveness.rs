@@ -23,7 +23,7 @@ pub fn g2(af: &Airframe, alpha: f64, qs: f64, thrust_n: f64, cd: &ControlDerivat
 }
 
 /// [`g2`] with `sin(alpha)`, `cos(alpha)` precomputed.
-pub fn g2_trig(
+pub(crate) fn g2_trig(
     af: &Airframe,
     sa: f64,
     ca: f64,

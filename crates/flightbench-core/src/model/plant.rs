@@ -135,7 +135,7 @@ impl PlantState {
 
 /// §2.4: `phi = atan2(2(q0 q1 + q2 q3), 1 − 2(q1² + q2²))`, `theta = asin(clip(2(q0 q2 − q3 q1)))`,
 /// `psi = atan2(2(q0 q3 + q1 q2), 1 − 2(q2² + q3²))`.
-pub fn quat_to_euler(qa: &[f64; 4]) -> [f64; 3] {
+pub(crate) fn quat_to_euler(qa: &[f64; 4]) -> [f64; 3] {
     let [q0, q1, q2, q3] = *qa;
     [
         (2.0 * (q0 * q1 + q2 * q3)).atan2(1.0 - 2.0 * (q1 * q1 + q2 * q2)),
@@ -295,7 +295,7 @@ fn dcm_body_to_ned(qa: &[f64; 4]) -> [[f64; 3]; 3] {
 /// Quaternion kinematics with norm stabilisation (§2.4):
 /// `qa_dot = ½ Ω(p, q, r) qa + k_n (1 − |qa|²) qa`, `k_n = 1 s⁻¹`.
 #[inline]
-pub fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
+pub(crate) fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
     const K_N: f64 = 1.0;
     let [q0, q1, q2, q3] = *qa;
     let corr = K_N * (1.0 - (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3));
@@ -313,7 +313,7 @@ pub fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
 /// `beta_dot = −rs + (−F_x c_a s_b + F_y c_b − F_z s_a s_b)/(m Vt)`.
 /// Returns `[Vt_dot, alpha_dot, beta_dot]`.
 #[inline]
-pub fn wind_axis_force_equations(
+pub(crate) fn wind_axis_force_equations(
     mass: f64,
     vt: f64,
     tr: &Trig,

@@ -63,6 +63,7 @@ const MAX_BUCKETS: usize = 4096;
 
 /// Why a table could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum TableError {
     #[error("{file}: cannot read table: {message}")]
     Io { file: String, message: String },

@@ -394,7 +394,7 @@ fn classify(name: &str) -> Option<Kind> {
 }
 
 /// The table names this build-up understands, for error messages.
-pub fn known_names() -> String {
+pub(crate) fn known_names() -> String {
     String::from(
         "cx_dh_<dh>, cz_dh_<dh>, cm_dh_<dh>, cl_dh_<dh>, cn_dh_<dh> (dh written n25, n10, 0, p10, \
          p25, …), cy, cy_da_<deg>, cl_da_<deg>, cn_da_<deg>, cy_dr_<deg>, cl_dr_<deg>, \
@@ -432,6 +432,212 @@ fn check_axis1(f: &TableFile, t: &Table1, want: &str) -> Result<(), TableError> 
         });
     }
     Ok(())
+}
+
+/// The SHA-256 of a set's files (sorted by name), each as name length, name, text length, text.
+fn digest_of(files: &[TableFile]) -> String {
+    let mut h = Sha256::new();
+    for f in files {
+        h.update((f.name.len() as u64).to_le_bytes());
+        h.update(f.name.as_bytes());
+        h.update((f.text.len() as u64).to_le_bytes());
+        h.update(f.text.as_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// "Table `what` is missing" for the set `source`.
+fn missing_table(source: &str, what: String) -> TableError {
+    TableError::table(
+        source,
+        format!(
+            "missing table {what} (the build-up reads {})",
+            known_names()
+        ),
+    )
+}
+
+/// A set's files parsed and sorted by their role in the build-up (before any table is looked
+/// for as missing).
+#[derive(Default)]
+struct ParsedFiles {
+    /// The δh layers of each stack, keyed by the bits of δh.
+    layers: [BTreeMap<u64, (f64, TableFile, Table2)>; 5],
+    cy: Option<(TableFile, Table2)>,
+    /// Each increment with the deflection it was measured at [deg].
+    increments: [Option<(f64, TableFile, Table2)>; 6],
+    damping: [Option<(TableFile, Table1)>; 9],
+    extras: [Option<(TableFile, Table1)>; 3],
+    eta: Option<(TableFile, Table1)>,
+}
+
+impl ParsedFiles {
+    /// Parse every file by its name; an unknown name or a duplicate is an error naming the file.
+    fn parse(files: Vec<TableFile>) -> Result<Self, TableError> {
+        let mut p = Self::default();
+        let dup = |f: &TableFile, what: &str| {
+            TableError::table(
+                &f.file,
+                format!("table `{}` duplicates another {what} of this set", f.name),
+            )
+        };
+        for f in files {
+            let kind = classify(&f.name).ok_or_else(|| {
+                TableError::table(
+                    &f.file,
+                    format!(
+                        "unknown table name `{}`; the build-up reads {}",
+                        f.name,
+                        known_names()
+                    ),
+                )
+            })?;
+            match kind {
+                Kind::Layer(k, dh) => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    let key = dh.to_bits();
+                    if p.layers[k].values().any(|(v, _, _)| *v == dh) {
+                        return Err(dup(&f, &format!("{}_dh layer at {dh}°", STACKS[k])));
+                    }
+                    p.layers[k].insert(key, (dh, f, t));
+                }
+                Kind::Cy => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    p.cy = Some((f, t));
+                }
+                Kind::Increment(k, at) => {
+                    let t = parse_table2(&f.file, &f.text)?;
+                    check_axes2(&f, &t)?;
+                    if p.increments[k].is_some() {
+                        return Err(dup(&f, &format!("{} table", INCREMENTS[k])));
+                    }
+                    p.increments[k] = Some((at, f, t));
+                }
+                Kind::Damping(k) => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, ALPHA)?;
+                    p.damping[k] = Some((f, t));
+                }
+                Kind::Extra(k) => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, ALPHA)?;
+                    p.extras[k] = Some((f, t));
+                }
+                Kind::Eta => {
+                    let t = parse_table1(&f.file, &f.text)?;
+                    check_axis1(&f, &t, DH)?;
+                    p.eta = Some((f, t));
+                }
+            }
+        }
+        Ok(p)
+    }
+}
+
+/// The distinct alpha, beta and δh axes of a set, each stored once (tables refer to them by
+/// index).
+#[derive(Default)]
+struct AxisLists {
+    alpha: Vec<Axis>,
+    beta: Vec<Axis>,
+    dh: Vec<Axis>,
+}
+
+impl AxisLists {
+    /// An alpha × beta table with its axes interned.
+    fn ref2(&mut self, f: &TableFile, t: Table2) -> Result<Ref2, TableError> {
+        let a = intern(&mut self.alpha, &t.rows, &f.file)?;
+        let b = intern(&mut self.beta, &t.cols, &f.file)?;
+        Ok(Ref2 { t, a, b, slot: 0 })
+    }
+}
+
+/// A one-dimensional table that must be present, with its axis interned in `axes`.
+fn ref1(
+    source: &str,
+    name: &str,
+    v: Option<(TableFile, Table1)>,
+    axes: &mut Vec<Axis>,
+) -> Result<Ref1, TableError> {
+    let (f, t) = v.ok_or_else(|| missing_table(source, format!("`{name}`")))?;
+    let a = intern(axes, &t.axis, &f.file)?;
+    Ok(Ref1 { t, a })
+}
+
+/// The five δh stacks from their layers (at least two each, on the same alpha and beta
+/// breakpoints), and the δh = 0 layers of Cl and Cn that the aileron and rudder increments
+/// are differences with.
+fn build_stacks(
+    source: &str,
+    layers: [BTreeMap<u64, (f64, TableFile, Table2)>; 5],
+    axes: &mut AxisLists,
+) -> Result<(Vec<RefStack>, Vec<Ref2>), TableError> {
+    let mut stacks = Vec::with_capacity(5);
+    let mut bases = Vec::with_capacity(2);
+    for (k, l) in layers.into_iter().enumerate() {
+        if l.len() < 2 {
+            return Err(missing_table(
+                source,
+                format!(
+                    "layers `{}_dh_<dh>`: {} found, at least 2 are needed",
+                    STACKS[k],
+                    l.len()
+                ),
+            ));
+        }
+        let first_file = l
+            .values()
+            .next()
+            .map(|(_, f, _)| f.file.clone())
+            .unwrap_or_default();
+        let mut pts = Vec::new();
+        let mut tabs = Vec::new();
+        let mut sorted: Vec<_> = l.into_values().collect();
+        sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (dh, f, t) in sorted {
+            pts.push(dh);
+            if let Some(prev) = tabs.first() {
+                let prev: &Table2 = prev;
+                if prev.rows != t.rows || prev.cols != t.cols {
+                    return Err(TableError::table(
+                        &f.file,
+                        format!(
+                            "table `{}` must have the same alpha and beta breakpoints as the \
+                             other `{}_dh` layers",
+                            f.name, STACKS[k]
+                        ),
+                    ));
+                }
+            }
+            if (k == 3 || k == 4) && dh == 0.0 {
+                bases.push(axes.ref2(&f, t.clone())?);
+            }
+            tabs.push(t);
+        }
+        let axis = Axis::from_points(DH, pts)
+            .map_err(|e| TableError::table(&first_file, e.to_string()))?;
+        let d = intern(&mut axes.dh, &axis, &first_file)?;
+        let a = intern(&mut axes.alpha, &tabs[0].rows, &first_file)?;
+        let b = intern(&mut axes.beta, &tabs[0].cols, &first_file)?;
+        let s =
+            Stack::new(axis, tabs).map_err(|e| TableError::table(&first_file, e.to_string()))?;
+        stacks.push(RefStack {
+            s,
+            d,
+            a,
+            b,
+            slots: Vec::new(),
+        });
+    }
+    Ok((stacks, bases))
+}
+
+/// `v` as an array of exactly `N` (the build-up makes exactly `N`; anything else is a bug).
+fn exactly<T, const N: usize>(source: &str, v: Vec<T>) -> Result<[T; N], TableError> {
+    v.try_into()
+        .map_err(|_| TableError::table(source, "internal: wrong table count"))
 }
 
 impl TableSet {
@@ -496,207 +702,54 @@ impl TableSet {
     /// known, every required table present exactly once, grids consistent.
     pub fn from_files(source: &str, mut files: Vec<TableFile>) -> Result<Self, TableError> {
         files.sort_by(|a, b| a.name.cmp(&b.name));
-        let mut h = Sha256::new();
-        for f in &files {
-            h.update((f.name.len() as u64).to_le_bytes());
-            h.update(f.name.as_bytes());
-            h.update((f.text.len() as u64).to_le_bytes());
-            h.update(f.text.as_bytes());
-        }
-        let digest = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
-
-        let mut alpha_axes = Vec::new();
-        let mut beta_axes = Vec::new();
-        let mut dh_axes = Vec::new();
-        let mut layers: [BTreeMap<u64, (f64, TableFile, Table2)>; 5] = Default::default();
-        let mut cy = None;
-        let mut increments: [Option<(f64, TableFile, Table2)>; 6] = Default::default();
-        let mut damping: [Option<(TableFile, Table1)>; 9] = Default::default();
-        let mut extras: [Option<(TableFile, Table1)>; 3] = Default::default();
-        let mut eta = None;
-        let dup = |f: &TableFile, what: &str| {
-            TableError::table(
-                &f.file,
-                format!("table `{}` duplicates another {what} of this set", f.name),
-            )
-        };
-        for f in files {
-            let kind = classify(&f.name).ok_or_else(|| {
-                TableError::table(
-                    &f.file,
-                    format!(
-                        "unknown table name `{}`; the build-up reads {}",
-                        f.name,
-                        known_names()
-                    ),
-                )
-            })?;
-            match kind {
-                Kind::Layer(k, dh) => {
-                    let t = parse_table2(&f.file, &f.text)?;
-                    check_axes2(&f, &t)?;
-                    let key = dh.to_bits();
-                    if layers[k].values().any(|(v, _, _)| *v == dh) {
-                        return Err(dup(&f, &format!("{}_dh layer at {dh}°", STACKS[k])));
-                    }
-                    layers[k].insert(key, (dh, f, t));
-                }
-                Kind::Cy => {
-                    let t = parse_table2(&f.file, &f.text)?;
-                    check_axes2(&f, &t)?;
-                    cy = Some((f, t));
-                }
-                Kind::Increment(k, at) => {
-                    let t = parse_table2(&f.file, &f.text)?;
-                    check_axes2(&f, &t)?;
-                    if increments[k].is_some() {
-                        return Err(dup(&f, &format!("{} table", INCREMENTS[k])));
-                    }
-                    increments[k] = Some((at, f, t));
-                }
-                Kind::Damping(k) => {
-                    let t = parse_table1(&f.file, &f.text)?;
-                    check_axis1(&f, &t, ALPHA)?;
-                    damping[k] = Some((f, t));
-                }
-                Kind::Extra(k) => {
-                    let t = parse_table1(&f.file, &f.text)?;
-                    check_axis1(&f, &t, ALPHA)?;
-                    extras[k] = Some((f, t));
-                }
-                Kind::Eta => {
-                    let t = parse_table1(&f.file, &f.text)?;
-                    check_axis1(&f, &t, DH)?;
-                    eta = Some((f, t));
-                }
-            }
-        }
-        let missing = |what: String| {
-            TableError::table(
-                source,
-                format!(
-                    "missing table {what} (the build-up reads {})",
-                    known_names()
-                ),
-            )
-        };
-        fn r2(
-            axes: (&mut Vec<Axis>, &mut Vec<Axis>),
-            f: &TableFile,
-            t: Table2,
-        ) -> Result<Ref2, TableError> {
-            let a = intern(axes.0, &t.rows, &f.file)?;
-            let b = intern(axes.1, &t.cols, &f.file)?;
-            Ok(Ref2 { t, a, b, slot: 0 })
-        }
-        let mut stacks = Vec::with_capacity(5);
-        let mut bases = Vec::with_capacity(2);
-        for (k, l) in layers.into_iter().enumerate() {
-            if l.len() < 2 {
-                return Err(missing(format!(
-                    "layers `{}_dh_<dh>`: {} found, at least 2 are needed",
-                    STACKS[k],
-                    l.len()
-                )));
-            }
-            let first_file = l
-                .values()
-                .next()
-                .map(|(_, f, _)| f.file.clone())
-                .unwrap_or_default();
-            let mut pts = Vec::new();
-            let mut tabs = Vec::new();
-            let mut files = Vec::new();
-            let mut sorted: Vec<_> = l.into_values().collect();
-            sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for (dh, f, t) in sorted {
-                pts.push(dh);
-                if let Some(prev) = tabs.first() {
-                    let prev: &Table2 = prev;
-                    if prev.rows != t.rows || prev.cols != t.cols {
-                        return Err(TableError::table(
-                            &f.file,
-                            format!(
-                                "table `{}` must have the same alpha and beta breakpoints as the \
-                                 other `{}_dh` layers",
-                                f.name, STACKS[k]
-                            ),
-                        ));
-                    }
-                }
-                if (k == 3 || k == 4) && dh == 0.0 {
-                    bases.push(r2((&mut alpha_axes, &mut beta_axes), &f, t.clone())?);
-                }
-                files.push(f);
-                tabs.push(t);
-            }
-            let axis = Axis::from_points(DH, pts)
-                .map_err(|e| TableError::table(&first_file, e.to_string()))?;
-            let d = intern(&mut dh_axes, &axis, &first_file)?;
-            let a = intern(&mut alpha_axes, &tabs[0].rows, &first_file)?;
-            let b = intern(&mut beta_axes, &tabs[0].cols, &first_file)?;
-            let s = Stack::new(axis, tabs)
-                .map_err(|e| TableError::table(&first_file, e.to_string()))?;
-            stacks.push(RefStack {
-                s,
-                d,
-                a,
-                b,
-                slots: Vec::new(),
-            });
-        }
+        let digest = digest_of(&files);
+        let parsed = ParsedFiles::parse(files)?;
+        let missing = |what: String| missing_table(source, what);
+        let mut axes = AxisLists::default();
+        let (stacks, bases) = build_stacks(source, parsed.layers, &mut axes)?;
         if bases.len() != 2 {
             return Err(missing(String::from(
                 "`cl_dh_0` or `cn_dh_0`: the aileron and rudder increments are differences with \
                  the δh = 0 layer of Cl and Cn",
             )));
         }
-        let (cyf, cyt) = cy.ok_or_else(|| missing(String::from("`cy`")))?;
-        let cy = r2((&mut alpha_axes, &mut beta_axes), &cyf, cyt)?;
+        let (cyf, cyt) = parsed.cy.ok_or_else(|| missing(String::from("`cy`")))?;
+        let cy = axes.ref2(&cyf, cyt)?;
         let mut incs = Vec::with_capacity(6);
-        for (k, i) in increments.into_iter().enumerate() {
+        for (k, i) in parsed.increments.into_iter().enumerate() {
             let (at, f, t) =
                 i.ok_or_else(|| missing(format!("`{}_<deflection deg>`", INCREMENTS[k])))?;
             incs.push(Increment {
-                t: r2((&mut alpha_axes, &mut beta_axes), &f, t)?,
+                t: axes.ref2(&f, t)?,
                 per_deg: 1.0 / at,
             });
         }
-        let one = |name: &str, v: Option<(TableFile, Table1)>, axes: &mut Vec<Axis>| {
-            let (f, t) = v.ok_or_else(|| missing(format!("`{name}`")))?;
-            let a = intern(axes, &t.axis, &f.file)?;
-            Ok::<_, TableError>(Ref1 { t, a })
-        };
         let mut damp = Vec::with_capacity(9);
-        for (k, d) in damping.into_iter().enumerate() {
-            damp.push(one(DAMPING[k], d, &mut alpha_axes)?);
+        for (k, d) in parsed.damping.into_iter().enumerate() {
+            damp.push(ref1(source, DAMPING[k], d, &mut axes.alpha)?);
         }
         let mut ext = Vec::with_capacity(3);
-        for (k, d) in extras.into_iter().enumerate() {
-            ext.push(one(EXTRAS[k], d, &mut alpha_axes)?);
+        for (k, d) in parsed.extras.into_iter().enumerate() {
+            ext.push(ref1(source, EXTRAS[k], d, &mut axes.alpha)?);
         }
-        let eta = one("eta_delta_h", eta, &mut dh_axes)?;
-        fn into<T, const N: usize>(source: &str, v: Vec<T>) -> Result<[T; N], TableError> {
-            v.try_into()
-                .map_err(|_| TableError::table(source, "internal: wrong table count"))
-        }
-        let [cl0, cn0]: [Ref2; 2] = into(source, bases)?;
-        let beta_range = common_range(&beta_axes);
+        let eta = ref1(source, "eta_delta_h", parsed.eta, &mut axes.dh)?;
+        let [cl0, cn0]: [Ref2; 2] = exactly(source, bases)?;
+        let beta_range = common_range(&axes.beta);
         let mut set = Self {
             source: source.to_string(),
             digest,
-            alpha_axes,
-            beta_axes,
-            dh_axes,
+            alpha_axes: axes.alpha,
+            beta_axes: axes.beta,
+            dh_axes: axes.dh,
             packs: Vec::new(),
             beta_range,
-            stacks: into(source, stacks)?,
+            stacks: exactly(source, stacks)?,
             cl0,
             cn0,
             cy,
-            increments: into(source, incs)?,
-            damping: into(source, damp)?,
-            extras: into(source, ext)?,
+            increments: exactly(source, incs)?,
+            damping: exactly(source, damp)?,
+            extras: exactly(source, ext)?,
             eta,
         };
         set.intern_grids()?;

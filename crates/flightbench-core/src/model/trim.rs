@@ -36,6 +36,7 @@ impl Default for TrimRequest {
 
 /// Why a trim failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum TrimError {
     #[error("trim request field `{field}` = {value}: {reason}")]
     InvalidRequest {

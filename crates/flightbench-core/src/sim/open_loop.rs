@@ -36,7 +36,7 @@ impl<F: Fn(f64) -> PlantInput> System<N_PLANT> for OpenLoop<F> {
 
 /// Renormalise the attitude quaternion stored in a state vector (MODEL.md §7).
 #[inline]
-pub fn renormalise_quaternion(x: &mut [f64]) {
+pub(crate) fn renormalise_quaternion(x: &mut [f64]) {
     let q = &mut x[idx::QUAT..idx::QUAT + 4];
     let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     if n > 0.0 && n.is_finite() {

@@ -72,7 +72,7 @@ pub fn ramp(t: f64, t0: f64, t1: f64, y0: f64, y1: f64) -> f64 {
 
 /// Time derivative of [`ramp`]: `(y1 − y0) SS'(t; t0, t1)`.
 #[inline]
-pub fn ramp_rate(t: f64, t0: f64, t1: f64, y0: f64, y1: f64) -> f64 {
+pub(crate) fn ramp_rate(t: f64, t0: f64, t1: f64, y0: f64, y1: f64) -> f64 {
     (y1 - y0) * smoothstep_deriv(t, t0, t1)
 }
 
@@ -89,7 +89,7 @@ pub fn bump(t: f64, t0: f64, duration: f64, peak: f64) -> f64 {
 
 /// Time derivative of [`bump`]: `peak (pi/duration) sin(2 pi (t − t0)/duration)` inside, else 0.
 #[inline]
-pub fn bump_rate(t: f64, t0: f64, duration: f64, peak: f64) -> f64 {
+pub(crate) fn bump_rate(t: f64, t0: f64, duration: f64, peak: f64) -> f64 {
     let x = (t - t0) / duration;
     if (0.0..=1.0).contains(&x) {
         peak * PI / duration * (2.0 * PI * x).sin()
@@ -128,7 +128,7 @@ pub fn knots_value(knots: &[[f64; 2]], t: f64) -> f64 {
 }
 
 /// Time derivative of [`knots_value`] (continuous: every ramp starts and ends with zero slope).
-pub fn knots_rate(knots: &[[f64; 2]], t: f64) -> f64 {
+pub(crate) fn knots_rate(knots: &[[f64; 2]], t: f64) -> f64 {
     match knot_segment(knots, t) {
         Err(_) => 0.0,
         Ok(i) => ramp_rate(

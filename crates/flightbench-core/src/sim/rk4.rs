@@ -25,7 +25,7 @@ pub fn rk4_step<S: System<N>, const N: usize>(sys: &S, t: f64, x: &mut [f64; N],
 /// One RK4 step that also returns the system's output at the step start `(t, x)`: the first
 /// stage is evaluated through [`System::evaluate`].
 #[inline]
-pub fn rk4_step_with_output<S: System<N>, const N: usize>(
+pub(crate) fn rk4_step_with_output<S: System<N>, const N: usize>(
     sys: &S,
     t: f64,
     x: &mut [f64; N],

@@ -82,39 +82,55 @@ pub fn metric_sample(frame: &Frame, af: &Airframe) -> MetricSample {
     }
 }
 
-/// Build and run a scenario to its end (or to divergence), streaming every frame to the metric
-/// accumulators and the sinks.
-pub fn run_scenario(
-    scenario: &Scenario,
-    sinks: &mut [&mut dyn Sink],
-) -> Result<RunResult, ScenarioError> {
-    run_scenario_until(scenario, sinks, None)
+/// How to run a scenario: every choice beyond the scenario and the sinks.
+///
+/// ```
+/// use flightbench_core::sim::runner::{run, RunOptions};
+/// use flightbench_core::sim::scenario::Scenario;
+/// let sc = Scenario::load("aoa-ncea", &["duration_s=0.05".to_string()]).unwrap();
+/// let r = run(&sc, &RunOptions::default(), &mut []).unwrap();
+/// assert!(r.is_ok() && r.steps == 10);
+/// ```
+#[derive(Debug, Clone, Copy, Default)]
+#[non_exhaustive]
+pub struct RunOptions<'a> {
+    /// End the run, as an interrupted run, once this is set (checked before every sample; a
+    /// signal handler may set it). `None`: run to the end.
+    pub stop: Option<&'a AtomicBool>,
+    /// Run this already built instance of the scenario (from `scenario.build()`, possibly with
+    /// a smaller `n_steps` as a step budget) instead of building it. `None`: build it.
+    pub built: Option<&'a BuiltScenario>,
 }
 
-/// [`run_scenario`] that also ends, as an interrupted run, once `stop` is set (checked before
-/// every sample; a signal handler may set it).
-pub fn run_scenario_until(
-    scenario: &Scenario,
-    sinks: &mut [&mut dyn Sink],
-    stop: Option<&AtomicBool>,
-) -> Result<RunResult, ScenarioError> {
-    let built = scenario.build()?;
-    run_built_until(scenario, &built, sinks, stop)
+impl<'a> RunOptions<'a> {
+    /// Stop the run once `flag` is set.
+    pub fn stop(mut self, flag: &'a AtomicBool) -> Self {
+        self.stop = Some(flag);
+        self
+    }
+
+    /// Run `built` (an instance of the scenario built beforehand) instead of building it.
+    pub fn built(mut self, built: &'a BuiltScenario) -> Self {
+        self.built = Some(built);
+        self
+    }
 }
 
-/// Run an already built scenario (`built` from `scenario.build()`, possibly with a smaller
-/// `n_steps` as a step budget). Saturation and effectiveness metrics use the plant's (true)
-/// airframe.
-pub fn run_built(
+/// Run a scenario to its end (or to divergence, or until stopped), streaming every frame to the
+/// metric accumulators and the sinks. Saturation and effectiveness metrics use the plant's
+/// (true) airframe.
+pub fn run(
     scenario: &Scenario,
-    built: &BuiltScenario,
+    options: &RunOptions<'_>,
     sinks: &mut [&mut dyn Sink],
 ) -> Result<RunResult, ScenarioError> {
-    run_built_until(scenario, built, sinks, None)
+    match options.built {
+        Some(built) => run_built(scenario, built, sinks, options.stop),
+        None => run_built(scenario, &scenario.build()?, sinks, options.stop),
+    }
 }
 
-/// [`run_built`] that also ends, as an interrupted run, once `stop` is set.
-pub fn run_built_until(
+fn run_built(
     scenario: &Scenario,
     built: &BuiltScenario,
     sinks: &mut [&mut dyn Sink],

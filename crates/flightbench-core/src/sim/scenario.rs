@@ -112,6 +112,11 @@ const NO_NUMERIC_KNOT: &str = "`thrust.scale` multiplies only numeric thrust kno
      knot keeps the trim thrust so the run starts in trim), and `thrust.knots` has none: the \
      scale would have no effect; add a numeric knot or leave the scale at 1";
 
+/// [`ThrustSpec::set_scale`] on a profile without a numeric knot: no level could change the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{}", NO_NUMERIC_KNOT)]
+pub struct NoNumericKnot;
+
 fn unit_scale() -> f64 {
     1.0
 }
@@ -130,9 +135,9 @@ impl ThrustSpec {
 
     /// Set the thrust level, as a `thrust.scale` dispersion does. Refused (with the reason) on
     /// a profile without a numeric knot, whatever the value: no level could change such a run.
-    pub fn set_scale(&mut self, v: f64) -> Result<(), String> {
+    pub fn set_scale(&mut self, v: f64) -> Result<(), NoNumericKnot> {
         if !self.has_numeric_knot() {
-            return Err(String::from(NO_NUMERIC_KNOT));
+            return Err(NoNumericKnot);
         }
         self.scale = v;
         Ok(())
@@ -287,6 +292,7 @@ fn is_nominal_unsteady(v: &UnsteadyVariation) -> bool {
 
 /// A scenario problem.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ScenarioError {
     #[error(transparent)]
     Config(#[from] ConfigError),
@@ -428,7 +434,10 @@ fn fill_defaults(table: &mut toml::Table, overrides: &[String]) {
 }
 
 /// Apply `path=value` overrides (`controller.a2=[6.3, 6.3, 6.3]`); the value is TOML.
-pub fn apply_overrides(table: &mut toml::Table, overrides: &[String]) -> Result<(), ConfigError> {
+pub(crate) fn apply_overrides(
+    table: &mut toml::Table,
+    overrides: &[String],
+) -> Result<(), ConfigError> {
     for o in overrides {
         let file = "--set";
         let Some((path, value)) = o.split_once('=') else {

@@ -197,8 +197,22 @@ impl GoldenMetrics {
     /// Parse a golden TOML file's text; errors name the file, line, field and value.
     pub fn parse(file: &str, text: &str) -> Result<Self, ConfigError> {
         let doc: GoldenDoc = flightbench_core::config::parse_toml(file, text)?;
+        let mut read = BTreeMap::new();
+        read_metrics_table(file, "", &doc.metrics, &mut read)?;
+        // A metric blessed under a former spelling is the same metric under its current name.
         let mut metrics = BTreeMap::new();
-        read_metrics_table(file, "", &doc.metrics, &mut metrics)?;
+        for (name, value) in read {
+            let current = flightbench_core::metrics::catalog::current_name(&name);
+            if let Some(current) = current.filter(|c| doc.metrics.contains_key(*c)) {
+                return Err(ConfigError::Invalid {
+                    file: file.to_string(),
+                    field: format!("metrics.{name}"),
+                    value: name.clone(),
+                    reason: format!("the former name of `metrics.{current}`, which is also given"),
+                });
+            }
+            metrics.insert(current.map_or(name, str::to_string), value);
+        }
         tolerance::validate(&doc.tolerances).map_err(|(field, value, reason)| {
             ConfigError::Invalid {
                 file: file.to_string(),

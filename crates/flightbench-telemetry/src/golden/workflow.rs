@@ -19,7 +19,7 @@ use super::{in_ci, GoldenError};
 use crate::read::{read_bytes, McapFile};
 use crate::trace::Trace;
 use crate::{McapOptions, McapSink, Provenance, RunEnd};
-use flightbench_core::sim::runner::{run_scenario, RunResult};
+use flightbench_core::sim::runner::{run, RunOptions, RunResult};
 use flightbench_core::sim::scenario::Scenario;
 use std::collections::BTreeMap;
 use std::io::{Cursor, Write as _};
@@ -54,7 +54,7 @@ pub fn record(scenario: &Scenario) -> Result<Recording, GoldenError> {
         ..McapOptions::default()
     };
     let mut sink = McapSink::new(Cursor::new(Vec::new()), scenario, &provenance, options)?;
-    let result = run_scenario(scenario, &mut [&mut sink])?;
+    let result = run(scenario, &RunOptions::default(), &mut [&mut sink])?;
     let (_, out) = sink.finish_into_inner(&RunEnd::of(&result))?;
     let mcap = out.into_inner();
     let name = PathBuf::from(format!("{} (actual run)", scenario.spec.name));
