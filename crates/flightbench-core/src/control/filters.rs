@@ -144,7 +144,7 @@ pub(crate) fn limited_acceleration(
 pub struct LimitedCommandFilter {
     /// Damping and natural frequency (0.8, 30 rad/s in MODEL.md §5.6).
     pub dynamics: SecondOrderFilter,
-    /// Magnitude limits M_i [rad] (> 0).
+    /// Magnitude limits M_i \[rad\] (> 0).
     pub mag_limit_rad: [f64; N_ACT],
     /// Rate limits R_i [rad/s] (> 0).
     pub rate_limit_rad_s: [f64; N_ACT],
@@ -172,7 +172,7 @@ impl LimitedCommandFilter {
     }
 
     /// State derivative `(u_c_dot, u_c_ddot)` of all seven channels driven by the nominal
-    /// control `u_d` [rad] (eq. (29)).
+    /// control `u_d` \[rad\] (eq. (29)).
     #[inline]
     pub fn derivative(
         &self,
@@ -195,7 +195,7 @@ impl LimitedCommandFilter {
     }
 
     /// How far `u_c` of each channel overshoots its magnitude-limited target after a
-    /// rate-limited approach [rad]: the largest overshoot of (29) (a step to or beyond the
+    /// rate-limited approach \[rad\]: the largest overshoot of (29) (a step to or beyond the
     /// limit; the tests show no step or sinusoid exceeds it).
     ///
     /// Derivation: once `|S_M(u_d) − u_c| < R/k` (`k = wn/(2 zeta)`) the filter is linear. A

@@ -34,9 +34,9 @@ pub struct Measured {
     /// Attitude quaternion (used only for the gravity direction cosines).
     pub quat: [f64; 4],
     pub h: f64,
-    /// Thrust per engine [N].
+    /// Thrust per engine \[N\].
     pub thrust_n: f64,
-    /// Measured actuator positions [rad].
+    /// Measured actuator positions \[rad\].
     pub delta: [f64; N_ACT],
 }
 

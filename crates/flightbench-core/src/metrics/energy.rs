@@ -1,6 +1,6 @@
 //! Control energy EC (55) of MODEL.md §9 and the commanded control moments it integrates.
 //!
-//! `EC = ∫ (|Lc||p| + |Mc||q| + |Nc||r|) dt` [J], trapezoidal over the samples, with the body-axis
+//! `EC = ∫ (|Lc||p| + |Mc||q| + |Nc||r|) dt` \[J\], trapezoidal over the samples, with the body-axis
 //! moments of the command-filter output u_c under linear effectiveness (choice A15); the same
 //! with u_d gives the secondary EC_d.
 
@@ -11,11 +11,11 @@ use crate::model::airframe::{Airframe, N_ACT};
 /// alpha-dependent control derivatives and the thrust per engine.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MomentEffectiveness {
-    /// `QS = Qbar S` [N].
+    /// `QS = Qbar S` \[N\].
     pub qs_n: f64,
-    /// Span b [m].
+    /// Span b \[m\].
     pub b_m: f64,
-    /// Mean chord cbar [m].
+    /// Mean chord cbar \[m\].
     pub cbar_m: f64,
     pub cl_da: f64,
     pub cl_dr: f64,
@@ -27,11 +27,11 @@ pub struct MomentEffectiveness {
     pub cm_da: f64,
     pub cm_dr: f64,
     pub cn_de: f64,
-    /// Thrust per engine T [N].
+    /// Thrust per engine T \[N\].
     pub thrust_n: f64,
-    /// Nozzle exit distance behind the CG, xT [m].
+    /// Nozzle exit distance behind the CG, xT \[m\].
     pub x_t_m: f64,
-    /// Lateral nozzle spacing yT [m].
+    /// Lateral nozzle spacing yT \[m\].
     pub y_t_m: f64,
 }
 
@@ -58,7 +58,7 @@ impl MomentEffectiveness {
         }
     }
 
-    /// Commanded body moments `[Lc, Mc, Nc]` [N m] of an actuator command `u` [rad] (§9):
+    /// Commanded body moments `[Lc, Mc, Nc]` [N m] of an actuator command `u` \[rad\] (§9):
     /// `Lc = QS b (Cl_da u_a + Cl_dr u_r) + (T yT/2)(u_zl − u_zr)`,
     /// `Mc = QS cbar Cm_de u_e − T xT (u_zl + u_zr)`,
     /// `Nc = QS b (Cn_da u_a + Cn_dr u_r) − T xT (u_yl + u_yr)`; a table build-up's cross
@@ -81,7 +81,7 @@ impl MomentEffectiveness {
     }
 }
 
-/// The EC integrand `|L||p| + |M||q| + |N||r|` [W].
+/// The EC integrand `|L||p| + |M||q| + |N||r|` \[W\].
 #[inline]
 pub fn control_power(moment_nm: &[f64; 3], rates_rad_s: &[f64; 3]) -> f64 {
     moment_nm
@@ -99,7 +99,7 @@ pub struct TrapezoidIntegral {
 }
 
 impl TrapezoidIntegral {
-    /// Add the value `y` at time `t` [s] (times strictly increasing).
+    /// Add the value `y` at time `t` \[s\] (times strictly increasing).
     #[inline]
     pub fn push(&mut self, t: f64, y: f64) {
         if let Some((t0, y0)) = self.previous {

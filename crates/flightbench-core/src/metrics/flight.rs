@@ -18,7 +18,7 @@ pub struct TrackUnwrap {
 }
 
 impl TrackUnwrap {
-    /// Add the track angle `chi = atan2(e_dot, n_dot)` [rad] of the next sample.
+    /// Add the track angle `chi = atan2(e_dot, n_dot)` \[rad\] of the next sample.
     #[inline]
     pub fn push(&mut self, chi_rad: f64) {
         if let Some(p) = self.previous_rad {
@@ -27,7 +27,7 @@ impl TrackUnwrap {
         self.previous_rad = Some(chi_rad);
     }
 
-    /// `unwrap(chi)(t_latest) − chi(0)` [rad].
+    /// `unwrap(chi)(t_latest) − chi(0)` \[rad\].
     pub fn change_rad(&self) -> f64 {
         self.change_rad
     }

@@ -34,7 +34,7 @@ impl ConvergenceTracker {
         }
     }
 
-    /// Add the residual `r` of the sample at time `t` [s]. A NaN residual counts as above.
+    /// Add the residual `r` of the sample at time `t` \[s\]. A NaN residual counts as above.
     #[inline]
     pub fn push(&mut self, t: f64, r: f64) {
         if self.above_at_latest {

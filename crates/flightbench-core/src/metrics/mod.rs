@@ -42,13 +42,13 @@ use serde::{Deserialize, Serialize};
 /// Everything the metrics need from one sample at `t_k` (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MetricSample {
-    /// Sample time t_k [s].
+    /// Sample time t_k \[s\].
     pub t_s: f64,
     pub alpha_rad: f64,
     pub beta_rad: f64,
     /// Stability-axis roll rate ps [rad/s].
     pub ps_rad_s: f64,
-    /// Reference-model outputs alpha_r, beta_r [rad], ps_r [rad/s] (§5.5).
+    /// Reference-model outputs alpha_r, beta_r \[rad\], ps_r [rad/s] (§5.5).
     pub alpha_r_rad: f64,
     pub beta_r_rad: f64,
     pub ps_r_rad_s: f64,
@@ -60,11 +60,11 @@ pub struct MetricSample {
     pub moment_uc_nm: [f64; 3],
     /// The same moments of u_d [N m] (for EC_d).
     pub moment_ud_nm: [f64; 3],
-    /// Actual actuator positions delta [rad] (da, de, dr, dyl, dyr, dzl, dzr).
+    /// Actual actuator positions delta \[rad\] (da, de, dr, dyl, dyr, dzl, dzr).
     pub delta_rad: [f64; N_ACT],
     /// Actuator rates `S_R(w_a (S_M(u_c) − delta))` at t_k [rad/s] (not a finite difference).
     pub delta_dot_rad_s: [f64; N_ACT],
-    /// Nominal control u_d (28) [rad].
+    /// Nominal control u_d (28) \[rad\].
     pub u_d_rad: [f64; N_ACT],
     /// Manifold residuals `||W1 eta_tilde||` [rad/s], `||W2 eta_tilde||` [rad/s²],
     /// `||D1 theta1_tilde||` [rad/s], `||D2 theta2_tilde||` [rad/s²].
@@ -72,11 +72,11 @@ pub struct MetricSample {
     pub r_w2_rad_s2: f64,
     pub r_d1_rad_s: f64,
     pub r_d2_rad_s2: f64,
-    /// Track angle `chi = atan2(e_dot, n_dot)` [rad].
+    /// Track angle `chi = atan2(e_dot, n_dot)` \[rad\].
     pub chi_rad: f64,
     /// Airspeed [m/s].
     pub vt_m_s: f64,
-    /// Dynamic pressure [Pa].
+    /// Dynamic pressure \[Pa\].
     pub qbar_pa: f64,
     /// Were the plant's aerodynamic lookups clamped at a table edge (MODEL.md §4.6)?
     pub outside_tables: bool,
@@ -154,7 +154,7 @@ pub enum MetricsError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricReport {
-    /// RMSE (55) over alpha [deg], beta [deg], ps [deg/s].
+    /// RMSE (55) over alpha \[deg\], beta \[deg\], ps [deg/s].
     pub rmse_deg: f64,
     pub rmse_alpha_deg: f64,
     pub rmse_beta_deg: f64,
@@ -165,15 +165,15 @@ pub struct MetricReport {
     pub max_error_deg: f64,
     /// `max_k |alpha − alpha_r|`.
     pub max_alpha_error_deg: f64,
-    /// EC (55) with the moments of u_c [J].
+    /// EC (55) with the moments of u_c \[J\].
     pub ec_j: f64,
-    /// EC with the moments of u_d [J].
+    /// EC with the moments of u_d \[J\].
     pub ec_ud_j: f64,
-    /// `max |de|` (actual) [deg].
+    /// `max |de|` (actual) \[deg\].
     pub max_de_deg: f64,
-    /// `max |dz|` over both pitch nozzles (actual) [deg].
+    /// `max |dz|` over both pitch nozzles (actual) \[deg\].
     pub max_dz_deg: f64,
-    /// `max |dy|` over both yaw nozzles (actual) [deg].
+    /// `max |dy|` over both yaw nozzles (actual) \[deg\].
     pub max_dy_deg: f64,
     /// Manifold time: max of the four convergence times, `None` if any is never.
     pub manifold_time_s: Option<f64>,
@@ -183,19 +183,19 @@ pub struct MetricReport {
     pub manifold_time_d2_s: Option<f64>,
     /// Saturation statistics per actuator.
     pub actuators: PerActuator<ActuatorSaturation>,
-    /// `unwrap(chi)(t_f) − chi(0)` [deg].
+    /// `unwrap(chi)(t_f) − chi(0)` \[deg\].
     pub track_change_deg: f64,
     pub max_alpha_deg: f64,
     pub min_vt_m_s: f64,
     pub max_vt_m_s: f64,
     pub max_qbar_pa: f64,
     /// Time the plant's aerodynamic lookups spent clamped at a table edge (§4.6): the samples
-    /// outside × h [s]. Always 0 for the surrogate.
+    /// outside × h \[s\]. Always 0 for the surrogate.
     #[serde(default)]
     pub time_outside_tables_s: f64,
     /// Number of samples used (N + 1 for a complete run).
     pub samples: u64,
-    /// Time of the last sample [s].
+    /// Time of the last sample \[s\].
     pub t_final_s: f64,
 }
 
@@ -218,8 +218,8 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// An accumulator for samples every `step_h_s` [s] (used for episode lengths), with the
-    /// actuators' magnitude limits M [rad] and rate limits R [rad/s].
+    /// An accumulator for samples every `step_h_s` \[s\] (used for episode lengths), with the
+    /// actuators' magnitude limits M \[rad\] and rate limits R [rad/s].
     pub fn new(
         step_h_s: f64,
         mag_limit_rad: [f64; N_ACT],

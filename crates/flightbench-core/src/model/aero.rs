@@ -2,7 +2,7 @@
 //! aerodynamic seam [`super::aerodynamics::AeroModel`] (the other is the table build-up, §4.6).
 //!
 //! **This is an analytic surrogate, not the paper's data.** The paper used wind-tunnel tables
-//! (its ref. [36]) that are not public. MODEL.md §4 defines a C1 model with F-16-class magnitudes
+//! (its ref. \[36\]) that are not public. MODEL.md §4 defines a C1 model with F-16-class magnitudes
 //! (CL max 1.54 at 35°, a pitch break between 30° and 44°, loss of directional stability above
 //! ≈31°, control power fading with alpha) so that the control scheme meets the same phenomena.
 //! All coefficients are body-axis (`CX` forward, `CY` right, `CZ` down), angles in radians.
@@ -113,8 +113,8 @@ impl Trig {
     }
 }
 
-/// Nominal coefficients (§4.1–4.2) at `alpha`, `beta` [rad], non-dimensional rates
-/// `phat = p b/(2Vt)`, `qhat = q cbar/(2Vt)`, `rhat = r b/(2Vt)` and measured elevator `de` [rad].
+/// Nominal coefficients (§4.1–4.2) at `alpha`, `beta` \[rad\], non-dimensional rates
+/// `phat = p b/(2Vt)`, `qhat = q cbar/(2Vt)`, `rhat = r b/(2Vt)` and measured elevator `de` \[rad\].
 pub fn nominal(
     alpha: f64,
     beta: f64,

@@ -81,7 +81,7 @@ impl AeroModel {
     }
 
     /// Evaluate at `alpha`, `beta` (in `tr`), airspeed `vt`, body rates `p, q, r` [rad/s] and
-    /// surface deflections `[da, de, dr]` [rad], for span `b` and chord `cbar` [m].
+    /// surface deflections `[da, de, dr]` \[rad\], for span `b` and chord `cbar` \[m\].
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate(

@@ -176,21 +176,21 @@ pub struct Airframe {
     pub iz: f64,
     pub ixz: f64,
     pub inertia: InertiaParams,
-    /// Wing area S [m²].
+    /// Wing area S \[m²\].
     pub s: f64,
-    /// Span b [m].
+    /// Span b \[m\].
     pub b: f64,
-    /// Mean aerodynamic chord cbar [m].
+    /// Mean aerodynamic chord cbar \[m\].
     pub cbar: f64,
-    /// Nozzle exit distance behind the CG, xT [m].
+    /// Nozzle exit distance behind the CG, xT \[m\].
     pub x_t: f64,
-    /// Lateral nozzle spacing yT [m].
+    /// Lateral nozzle spacing yT \[m\].
     pub y_t: f64,
     pub thrust_min_n: f64,
     pub thrust_max_n: f64,
     /// Actuator bandwidths w_a [rad/s].
     pub act_bandwidth: [f64; N_ACT],
-    /// Actuator magnitude limits M [rad].
+    /// Actuator magnitude limits M \[rad\].
     pub act_mag_limit: [f64; N_ACT],
     /// Actuator rate limits R [rad/s].
     pub act_rate_limit: [f64; N_ACT],

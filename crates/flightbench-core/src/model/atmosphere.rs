@@ -7,7 +7,7 @@
 
 /// Standard gravity [m/s²] (MODEL.md §2.1, constant).
 pub const G0: f64 = 9.80665;
-/// Sea-level temperature [K].
+/// Sea-level temperature \[K\].
 pub const T0_K: f64 = 288.15;
 /// Sea-level density [kg/m³].
 pub const RHO0_KG_M3: f64 = 1.225;
@@ -19,13 +19,13 @@ pub const RHO_EXPONENT: f64 = 4.255876;
 pub const R_AIR: f64 = 287.05287;
 /// Ratio of specific heats of air.
 pub const GAMMA_AIR: f64 = 1.4;
-/// Tropopause altitude [m].
+/// Tropopause altitude \[m\].
 pub const TROPOPAUSE_M: f64 = 11_000.0;
 
 /// Air properties at one altitude.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Air {
-    /// Temperature [K].
+    /// Temperature \[K\].
     pub temperature_k: f64,
     /// Density [kg/m³].
     pub density_kg_m3: f64,

@@ -208,9 +208,9 @@ impl Default for Switches {
 /// Plant inputs at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlantInput {
-    /// Actuator commands u_c [rad] (output of the command filter (29)).
+    /// Actuator commands u_c \[rad\] (output of the command filter (29)).
     pub u_c: [f64; N_ACT],
-    /// Thrust per engine T [N].
+    /// Thrust per engine T \[N\].
     pub thrust_n: f64,
 }
 
@@ -221,9 +221,9 @@ pub struct PlantEval {
     /// State derivative, in the same named layout as the state.
     pub dx: PlantState,
     pub air: Air,
-    /// Dynamic pressure ½ rho Vt² [Pa].
+    /// Dynamic pressure ½ rho Vt² \[Pa\].
     pub qbar: f64,
-    /// `QS = Qbar S` [N].
+    /// `QS = Qbar S` \[N\].
     pub qs_n: f64,
     pub mach: f64,
     /// The aerodynamic model's evaluation at this state and these deflections (§4.6), before
@@ -248,7 +248,7 @@ pub struct PlantEval {
     pub omega_s_dot: [f64; 3],
     /// Euler angles `[phi, theta, psi]` (zero from [`Plant::evaluate_dynamics`]).
     pub euler: [f64; 3],
-    /// Flight-path angle gamma and track chi [rad] (§2.4) (zero from
+    /// Flight-path angle gamma and track chi \[rad\] (§2.4) (zero from
     /// [`Plant::evaluate_dynamics`]).
     pub gamma: f64,
     pub chi: f64,

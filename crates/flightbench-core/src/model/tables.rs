@@ -853,9 +853,9 @@ pub struct TableInput {
     pub q: f64,
     pub r: f64,
     pub vt: f64,
-    /// Surface deflections `[da, de, dr]` [rad].
+    /// Surface deflections `[da, de, dr]` \[rad\].
     pub surfaces: [f64; 3],
-    /// Span and chord [m].
+    /// Span and chord \[m\].
     pub b: f64,
     pub cbar: f64,
     /// `x_cg_ref − x_cg` [fraction of c̄].

@@ -75,13 +75,13 @@ pub struct Trim {
     pub altitude_m: f64,
     pub alpha_rad: f64,
     pub vt_m_s: f64,
-    /// Thrust per engine [N].
+    /// Thrust per engine \[N\].
     pub thrust_n: f64,
     /// Pitch-allocation amplitude s.
     pub pitch_amplitude: f64,
     pub phi_rad: f64,
     pub theta_rad: f64,
-    /// Actuator positions [rad] in the order da, de, dr, dyl, dyr, dzl, dzr.
+    /// Actuator positions \[rad\] in the order da, de, dr, dyl, dyr, dzl, dzr.
     pub delta_rad: [f64; N_ACT],
     pub qbar_pa: f64,
     /// `[Vt_dot, alpha_dot, beta_dot, p_dot, q_dot, r_dot]` at the solution (SI).

@@ -29,7 +29,7 @@ pub struct UnsteadyVariation {
     pub a_scale: [f64; N_ETA],
     /// Multiplies `b`.
     pub b_scale: f64,
-    /// Shifts the onset angle of attack of `Su` [rad].
+    /// Shifts the onset angle of attack of `Su` \[rad\].
     pub onset_shift_rad: f64,
 }
 

@@ -76,7 +76,7 @@ pub struct AirframeVariation {
     pub ix_scale: f64,
     pub iy_scale: f64,
     pub iz_scale: f64,
-    /// CG shift forward along body x [m]; the nozzle moment arm becomes xT + offset.
+    /// CG shift forward along body x \[m\]; the nozzle moment arm becomes xT + offset.
     pub cg_x_offset_m: f64,
     /// Multiplies each actuator bandwidth w_a.
     pub bandwidth_scale: ActuatorScales,

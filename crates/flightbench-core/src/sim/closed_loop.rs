@@ -23,7 +23,7 @@ pub const N_CLOSED: usize = N_PLANT + N_CTRL;
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Scheduled {
     pub commands: Commands,
-    /// Thrust per engine [N].
+    /// Thrust per engine \[N\].
     pub thrust_n: f64,
 }
 

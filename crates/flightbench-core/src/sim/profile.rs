@@ -171,7 +171,7 @@ impl Profile {
         Profile::Sum { terms }
     }
 
-    /// The profile value at time `t` [s].
+    /// The profile value at time `t` \[s\].
     pub fn value(&self, t: f64) -> f64 {
         match self {
             Profile::Constant { value } => *value,

@@ -11,7 +11,7 @@ use super::system::System;
 pub struct RunOutcome {
     /// Number of completed RK4 steps.
     pub steps: usize,
-    /// Time of the last sample [s].
+    /// Time of the last sample \[s\].
     pub t_end_s: f64,
     /// `Some` when the run left the envelope (the last sample is the offending one).
     pub divergence: Option<Divergence>,

@@ -35,7 +35,7 @@ pub struct RunResult {
     pub metrics: MetricReport,
     /// Completed RK4 steps.
     pub steps: usize,
-    /// Wall-clock time of the integration loop [s].
+    /// Wall-clock time of the integration loop \[s\].
     pub wall_s: f64,
 }
 

@@ -79,7 +79,7 @@ pub struct CommandSpec {
     pub ps_dps: Profile,
 }
 
-/// A thrust knot value: a number [N] or the keyword `"trim"` (the trim thrust).
+/// A thrust knot value: a number \[N\] or the keyword `"trim"` (the trim thrust).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum ThrustValue {

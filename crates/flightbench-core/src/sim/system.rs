@@ -11,7 +11,7 @@ pub trait System<const N: usize> {
     /// Names (with units) of the state entries, in vector order.
     fn state_names(&self) -> [&'static str; N];
 
-    /// The state derivative at time `t` [s].
+    /// The state derivative at time `t` \[s\].
     fn derivative(&self, t: f64, x: &[f64; N], dx: &mut [f64; N]);
 
     /// Outputs at `(t, x)`, writing the derivative too. The integrator uses this for the first
