@@ -113,7 +113,7 @@ pub const fn at_rest(value: f64) -> (f64, f64) {
 
 /// [`at_rest`] for `N` channels: `(values, 0)`.
 #[inline]
-pub const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N]) {
+pub(crate) const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N]) {
     (values, [0.0; N])
 }
 
@@ -121,7 +121,7 @@ pub const fn at_rest_n<const N: usize>(values: [f64; N]) -> ([f64; N], [f64; N])
 /// `u_c_ddot = 2 zeta wn [ S_R( (wn/(2 zeta)) (S_M(u_d) − u_c) ) − u_c_dot ]`, with magnitude
 /// limit `mag_limit` (M, same unit as `u_c`) and rate limit `rate_limit` (R, per second).
 #[inline]
-pub fn limited_acceleration(
+pub(crate) fn limited_acceleration(
     filter: &SecondOrderFilter,
     mag_limit: f64,
     rate_limit: f64,
@@ -144,7 +144,7 @@ pub fn limited_acceleration(
 pub struct LimitedCommandFilter {
     /// Damping and natural frequency (0.8, 30 rad/s in MODEL.md §5.6).
     pub dynamics: SecondOrderFilter,
-    /// Magnitude limits M_i [rad] (> 0).
+    /// Magnitude limits M_i \[rad\] (> 0).
     pub mag_limit_rad: [f64; N_ACT],
     /// Rate limits R_i [rad/s] (> 0).
     pub rate_limit_rad_s: [f64; N_ACT],
@@ -172,7 +172,7 @@ impl LimitedCommandFilter {
     }
 
     /// State derivative `(u_c_dot, u_c_ddot)` of all seven channels driven by the nominal
-    /// control `u_d` [rad] (eq. (29)).
+    /// control `u_d` \[rad\] (eq. (29)).
     #[inline]
     pub fn derivative(
         &self,
@@ -195,7 +195,7 @@ impl LimitedCommandFilter {
     }
 
     /// How far `u_c` of each channel overshoots its magnitude-limited target after a
-    /// rate-limited approach [rad]: the largest overshoot of (29) (a step to or beyond the
+    /// rate-limited approach \[rad\]: the largest overshoot of (29) (a step to or beyond the
     /// limit; the tests show no step or sinusoid exceeds it).
     ///
     /// Derivation: once `|S_M(u_d) − u_c| < R/k` (`k = wn/(2 zeta)`) the filter is linear. A
@@ -229,7 +229,7 @@ impl LimitedCommandFilter {
 /// Overshoot of `u_c` beyond a held target after a rate-limited approach at rate `rate_limit`
 /// (see [`LimitedCommandFilter::overshoots_rad`]); 0 for `zeta ≥ 1` (no oscillatory mode, and the
 /// entry velocity `k e0` is below the slow mode's `e0 wn/(zeta + sqrt(zeta² − 1))`).
-pub fn overshoot_after_rate_limit(filter: &SecondOrderFilter, rate_limit: f64) -> f64 {
+pub(crate) fn overshoot_after_rate_limit(filter: &SecondOrderFilter, rate_limit: f64) -> f64 {
     let (zeta, wn) = (filter.zeta, filter.wn_rad_s);
     if zeta.is_nan() || zeta <= 0.0 || zeta >= 1.0 {
         return 0.0;

@@ -34,9 +34,9 @@ pub struct Measured {
     /// Attitude quaternion (used only for the gravity direction cosines).
     pub quat: [f64; 4],
     pub h: f64,
-    /// Thrust per engine [N].
+    /// Thrust per engine \[N\].
     pub thrust_n: f64,
-    /// Measured actuator positions [rad].
+    /// Measured actuator positions \[rad\].
     pub delta: [f64; N_ACT],
 }
 
@@ -122,7 +122,11 @@ pub struct Shared {
 
 /// [`evaluate`] with the quantities of [`Shared`] already computed at `m`, if available.
 #[inline]
-pub fn evaluate_with(af: &Airframe, m: &Measured, shared: Option<&Shared>) -> ModelFunctions {
+pub(crate) fn evaluate_with(
+    af: &Airframe,
+    m: &Measured,
+    shared: Option<&Shared>,
+) -> ModelFunctions {
     let c = &af.inertia;
     let mass = af.mass_kg;
     let vt = m.vt;

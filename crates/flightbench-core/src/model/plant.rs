@@ -135,7 +135,7 @@ impl PlantState {
 
 /// §2.4: `phi = atan2(2(q0 q1 + q2 q3), 1 − 2(q1² + q2²))`, `theta = asin(clip(2(q0 q2 − q3 q1)))`,
 /// `psi = atan2(2(q0 q3 + q1 q2), 1 − 2(q2² + q3²))`.
-pub fn quat_to_euler(qa: &[f64; 4]) -> [f64; 3] {
+pub(crate) fn quat_to_euler(qa: &[f64; 4]) -> [f64; 3] {
     let [q0, q1, q2, q3] = *qa;
     [
         (2.0 * (q0 * q1 + q2 * q3)).atan2(1.0 - 2.0 * (q1 * q1 + q2 * q2)),
@@ -208,9 +208,9 @@ impl Default for Switches {
 /// Plant inputs at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlantInput {
-    /// Actuator commands u_c [rad] (output of the command filter (29)).
+    /// Actuator commands u_c \[rad\] (output of the command filter (29)).
     pub u_c: [f64; N_ACT],
-    /// Thrust per engine T [N].
+    /// Thrust per engine T \[N\].
     pub thrust_n: f64,
 }
 
@@ -221,9 +221,9 @@ pub struct PlantEval {
     /// State derivative, in the same named layout as the state.
     pub dx: PlantState,
     pub air: Air,
-    /// Dynamic pressure ½ rho Vt² [Pa].
+    /// Dynamic pressure ½ rho Vt² \[Pa\].
     pub qbar: f64,
-    /// `QS = Qbar S` [N].
+    /// `QS = Qbar S` \[N\].
     pub qs_n: f64,
     pub mach: f64,
     /// The aerodynamic model's evaluation at this state and these deflections (§4.6), before
@@ -248,7 +248,7 @@ pub struct PlantEval {
     pub omega_s_dot: [f64; 3],
     /// Euler angles `[phi, theta, psi]` (zero from [`Plant::evaluate_dynamics`]).
     pub euler: [f64; 3],
-    /// Flight-path angle gamma and track chi [rad] (§2.4) (zero from
+    /// Flight-path angle gamma and track chi \[rad\] (§2.4) (zero from
     /// [`Plant::evaluate_dynamics`]).
     pub gamma: f64,
     pub chi: f64,
@@ -295,7 +295,7 @@ fn dcm_body_to_ned(qa: &[f64; 4]) -> [[f64; 3]; 3] {
 /// Quaternion kinematics with norm stabilisation (§2.4):
 /// `qa_dot = ½ Ω(p, q, r) qa + k_n (1 − |qa|²) qa`, `k_n = 1 s⁻¹`.
 #[inline]
-pub fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
+pub(crate) fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
     const K_N: f64 = 1.0;
     let [q0, q1, q2, q3] = *qa;
     let corr = K_N * (1.0 - (q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3));
@@ -313,7 +313,7 @@ pub fn quat_derivative(qa: &[f64; 4], p: f64, q: f64, r: f64) -> [f64; 4] {
 /// `beta_dot = −rs + (−F_x c_a s_b + F_y c_b − F_z s_a s_b)/(m Vt)`.
 /// Returns `[Vt_dot, alpha_dot, beta_dot]`.
 #[inline]
-pub fn wind_axis_force_equations(
+pub(crate) fn wind_axis_force_equations(
     mass: f64,
     vt: f64,
     tr: &Trig,
