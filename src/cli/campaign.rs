@@ -561,10 +561,13 @@ fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
     Ok(if v.regression { 1 } else { 0 })
 }
 
-/// Any campaign error as a usage error (exit 2), for `compare`, whose exit 1 means a regression.
+/// A campaign error of the inputs as a usage error (exit 2), for `compare`, whose exit 1 means a
+/// regression; a failure to write an output keeps exit 1.
 fn as_usage(e: CampaignError) -> CampaignError {
     match e {
         e if e.is_usage() => e,
+        // A failure to write an output stays a failure (exit 1), not bad input.
+        e @ CampaignError::Output(_) => e,
         e => CampaignError::Usage {
             message: e.to_string(),
         },

@@ -50,8 +50,9 @@ pub const BLESS_ENV: &str = "FLIGHTBENCH_BLESS";
 ///
 /// [`GoldenError::is_bad_input`] splits them the way the binary's exit codes do: a golden
 /// directory or file that is missing, unreadable, malformed or inconsistent (with itself, with
-/// the metrics module or with the run it is checked against) is bad input (exit 2); a failure
-/// to record a run or to write a golden file or a report (a full disk) is a failure (exit 1),
+/// the metrics module or with the run it is checked against), and a scenario that cannot be
+/// built (a `--set` that makes it invalid or untrimmable, as in `run`), is bad input (exit 2);
+/// a failure to record a run or to write a golden file or a report (a full disk) is a failure (exit 1),
 /// like a regression.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -166,9 +167,10 @@ impl GoldenError {
             | Self::Unknown { .. }
             | Self::Clobber(_)
             | Self::NotAReport { .. }
+            | Self::Scenario(_)
             | Self::BlessRefused => true,
             Self::Output(o) => o.is_refusal(),
-            Self::Io { .. } | Self::Scenario(_) | Self::Telemetry(_) | Self::Write { .. } => false,
+            Self::Io { .. } | Self::Telemetry(_) | Self::Write { .. } => false,
         }
     }
 }
