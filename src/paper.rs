@@ -79,11 +79,11 @@ pub struct RunDetails {
     /// True parameters.
     pub theta1: [f64; 3],
     pub theta2: [f64; 3],
-    /// Largest surface command while alpha > 55° [rad] (must be exactly 0).
+    /// Largest surface command while alpha > 55° \[rad\] (must be exactly 0).
     pub max_surface_cmd_above_55_rad: f64,
     /// Samples with alpha > 55°.
     pub samples_above_55: u64,
-    /// Largest |eps1| [deg] and |eps2| [deg/s] after the first second.
+    /// Largest |eps1| \[deg\] and |eps2| \[deg/s\] after the first second.
     pub max_eps1_deg: f64,
     pub max_eps2_dps: f64,
     /// |eps1|, |eps2| at the end.

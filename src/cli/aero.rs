@@ -12,32 +12,32 @@ pub struct AeroArgs {
     /// directory of tables.
     #[arg(long, value_name = "NAME|FILE|DIR", default_value = "surrogate")]
     pub airframe: String,
-    /// Angle of attack [deg].
+    /// Angle of attack \[deg\].
     #[arg(long, allow_negative_numbers = true)]
     pub alpha_deg: f64,
-    /// Sideslip [deg].
+    /// Sideslip \[deg\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub beta_deg: f64,
-    /// Elevator / stabilator deflection [deg] (the aerodynamic one: not clamped to the
+    /// Elevator / stabilator deflection \[deg\] (the aerodynamic one: not clamped to the
     /// actuator's limits).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub de_deg: f64,
-    /// Aileron deflection [deg].
+    /// Aileron deflection \[deg\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub da_deg: f64,
-    /// Rudder deflection [deg].
+    /// Rudder deflection \[deg\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub dr_deg: f64,
-    /// Body roll rate [rad/s].
+    /// Body roll rate \[rad/s\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub p_rad_s: f64,
-    /// Body pitch rate [rad/s].
+    /// Body pitch rate \[rad/s\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub q_rad_s: f64,
-    /// Body yaw rate [rad/s].
+    /// Body yaw rate \[rad/s\].
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub r_rad_s: f64,
-    /// Airspeed [m/s] (scales the damping terms).
+    /// Airspeed \[m/s\] (scales the damping terms).
     #[arg(long, default_value_t = 150.0, allow_negative_numbers = true)]
     pub vt_m_s: f64,
     /// Centre of gravity, fraction of the chord (table airframes; default the airframe's).

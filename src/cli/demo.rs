@@ -8,10 +8,10 @@ use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
-    /// Simulated duration [s].
+    /// Simulated duration \[s\].
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub duration_s: f64,
-    /// Elevator doublet amplitude [deg] (+ for 1 s from t = 1 s, − for 1 s after).
+    /// Elevator doublet amplitude \[deg\] (+ for 1 s from t = 1 s, − for 1 s after).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub doublet_deg: f64,
     /// Airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a

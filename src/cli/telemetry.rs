@@ -19,7 +19,7 @@ pub struct ExportArgs {
     /// MCAP file written by `flightbench run --mcap`.
     pub path: PathBuf,
     /// Comma-separated message paths (Foxglove syntax), e.g.
-    /// `/plant/state.alpha_deg,/control/estimator.theta2_hat[1]`.
+    /// `/plant/state.alpha_deg,/control/estimator.theta2_hat\[1\]`.
     #[arg(long, value_name = "PATHS", value_delimiter = ',', required = true)]
     pub paths: Vec<String>,
     /// CSV file to write (`-` for standard output).

@@ -6,10 +6,10 @@ use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
 pub struct TrimArgs {
-    /// Angle of attack [deg].
+    /// Angle of attack \[deg\].
     #[arg(long, default_value_t = 7.5, allow_negative_numbers = true)]
     pub alpha_deg: f64,
-    /// Altitude [m].
+    /// Altitude \[m\].
     #[arg(long, default_value_t = 5000.0, allow_negative_numbers = true)]
     pub altitude_m: f64,
     /// Airframe: a built-in name (`surrogate`, `f16-tp1538`), an airframe TOML file or a
@@ -29,7 +29,7 @@ pub struct TrimArgs {
     pub d_cm: f64,
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub d_cn: f64,
-    /// Trim at every angle of attack FROM:TO:STEP [deg] (e.g. `-5:60:2.5`) and print where
+    /// Trim at every angle of attack FROM:TO:STEP \[deg\] (e.g. `-5:60:2.5`) and print where
     /// level trim exists, with the reason where it does not (`--alpha-deg` is then ignored).
     #[arg(long, value_name = "FROM:TO:STEP", allow_hyphen_values = true)]
     pub sweep_alpha_deg: Option<String>,

@@ -133,7 +133,7 @@ fn unexpected_scalar(message: &str) -> Option<Scalar> {
 /// One key or element of a parsed document, for mapping an error offset back to a field path.
 #[derive(Debug)]
 struct Node {
-    /// Full path: `a.b`, array elements as `a[2]`, nested arrays as `m[0][1]`.
+    /// Full path: `a.b`, array elements as `a[2]`, nested arrays as `m[0]\[1\]`.
     path: String,
     /// The key as written (`None` for an array element).
     key: Option<String>,
@@ -239,7 +239,7 @@ fn within(nodes: &[Node], mut i: usize, ancestor: usize) -> bool {
 /// with serde message `message`.
 ///
 /// The path runs through every enclosing table, arrays of tables with their index
-/// (`dispersions[2].dist.kind`, `correlations[0].matrix[0][1]`). An error reported on a whole
+/// (`dispersions[2].dist.kind`, `correlations[0].matrix[0]\[1\]`). An error reported on a whole
 /// table (an internally tagged `dist = { kind = … }`, whose span is the table) is narrowed to the
 /// key the message names: the unknown field, the unknown variant, or the value of the wrong type.
 fn locate(text: &str, span: std::ops::Range<usize>, message: &str) -> (usize, String, String) {

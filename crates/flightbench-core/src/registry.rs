@@ -520,7 +520,7 @@ pub fn state_names() -> Vec<&'static str> {
         .collect()
 }
 
-/// How the value at message path `path` (e.g. `/metrics.ec_j`, `/control/estimator.theta2_hat[1]`)
+/// How the value at message path `path` (e.g. `/metrics.ec_j`, `/control/estimator.theta2_hat\[1\]`)
 /// is stored, if the registry has it.
 pub fn precision_of(path: &str) -> Option<Precision> {
     SIGNALS

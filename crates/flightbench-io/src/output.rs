@@ -1,5 +1,5 @@
 //! The one output rule: every file the bench writes goes through [`create`] (or its shorthands
-//! [`write`], [`write_with`] and [`write_all_or_none`]).
+//! [`write()`], [`write_with`] and [`write_all_or_none`]).
 //!
 //! * **A regular file is replaced atomically**: the content goes to a temporary beside the
 //!   target (`.NAME.tmp-PID`, [`temporary_beside`]), is synced, and is renamed over the target
@@ -271,7 +271,7 @@ pub fn write(path: &Path, target: Target<'_>, bytes: &[u8]) -> Result<(), Output
     write_with(path, target, |w| w.write_all(bytes))
 }
 
-/// [`write`] for content produced piece by piece: `fill` writes into a buffered output, so a
+/// [`write()`] for content produced piece by piece: `fill` writes into a buffered output, so a
 /// large table is never held in memory as one string.
 pub fn write_with(
     path: &Path,

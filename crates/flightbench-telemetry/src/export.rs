@@ -1,7 +1,7 @@
 //! Message paths (Foxglove's syntax, `/topic.field[index].field`) and CSV export.
 //!
 //! A path names one numeric value of one topic's messages: `/plant/state.alpha_deg`,
-//! `/control/estimator.theta2_hat[1]`, `/plant/actuators.de.position_deg`. Paths are resolved
+//! `/control/estimator.theta2_hat\[1\]`, `/plant/actuators.de.position_deg`. Paths are resolved
 //! against the schemas embedded in the file, so an unknown field is an error that lists the
 //! fields that do exist there.
 //!

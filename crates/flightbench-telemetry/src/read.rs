@@ -34,7 +34,7 @@ use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// Largest record (or decompressed chunk) accepted [bytes].
+/// Largest record (or decompressed chunk) accepted \[bytes\].
 pub(crate) const RECORD_LENGTH_LIMIT: usize = 256 << 20;
 
 #[derive(Debug, Clone, PartialEq, Eq)]

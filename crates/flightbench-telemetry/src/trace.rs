@@ -1,6 +1,6 @@
 //! A run read back from MCAP as a trace: one column of `(t, value)` per numeric leaf of every
 //! message, named by its message path (`/plant/state.alpha_deg`,
-//! `/control/estimator.theta2_hat[1]`, `/plant/actuators.de.position_deg`).
+//! `/control/estimator.theta2_hat\[1\]`, `/plant/actuators.de.position_deg`).
 //!
 //! Every message is decoded once with the schema embedded in the file, so a trace holds what
 //! any other MCAP reader would see. Booleans read as 0/1, an absent optional field as NaN.

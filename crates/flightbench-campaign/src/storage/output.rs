@@ -398,7 +398,7 @@ pub fn write_journal(dir: &Path, records: &[RunRecord]) -> Result<(), CampaignEr
     write_owned(&dir.join(JOURNAL), text.as_bytes())
 }
 
-/// Peak resident set size of this process [MB] (Linux `/proc/self/status` VmHWM).
+/// Peak resident set size of this process \[MB\] (Linux `/proc/self/status` VmHWM).
 pub(crate) fn peak_rss_mb() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;

@@ -29,11 +29,11 @@ use serde::{Deserialize, Serialize};
 
 /// Damping of the command filters (29) and of the virtual-control filter (§5.5, A10).
 pub const COMMAND_FILTER_ZETA: f64 = 0.8;
-/// Natural frequency of the command filters (29) and of the virtual-control filter [rad/s].
+/// Natural frequency of the command filters (29) and of the virtual-control filter \[rad/s\].
 pub const COMMAND_FILTER_WN_RAD_S: f64 = 30.0;
 /// Damping of the reference models (§5.5, A9).
 pub const REFERENCE_ZETA: f64 = 0.9;
-/// Natural frequency of the reference models [rad/s] (§5.5, A9).
+/// Natural frequency of the reference models \[rad/s\] (§5.5, A9).
 pub const REFERENCE_WN_RAD_S: f64 = 3.0;
 
 /// Second-order filter `F(wn, zeta, input)` of MODEL.md §5.5:
@@ -45,7 +45,7 @@ pub const REFERENCE_WN_RAD_S: f64 = 3.0;
 pub struct SecondOrderFilter {
     /// Damping ratio (> 0).
     pub zeta: f64,
-    /// Natural frequency [rad/s] (> 0).
+    /// Natural frequency \[rad/s\] (> 0).
     pub wn_rad_s: f64,
 }
 
@@ -61,7 +61,7 @@ impl SecondOrderFilter {
         wn_rad_s: COMMAND_FILTER_WN_RAD_S,
     };
 
-    /// A filter with the given damping and natural frequency [rad/s].
+    /// A filter with the given damping and natural frequency \[rad/s\].
     pub const fn new(zeta: f64, wn_rad_s: f64) -> Self {
         Self { zeta, wn_rad_s }
     }
@@ -146,7 +146,7 @@ pub struct LimitedCommandFilter {
     pub dynamics: SecondOrderFilter,
     /// Magnitude limits M_i \[rad\] (> 0).
     pub mag_limit_rad: [f64; N_ACT],
-    /// Rate limits R_i [rad/s] (> 0).
+    /// Rate limits R_i \[rad/s\] (> 0).
     pub rate_limit_rad_s: [f64; N_ACT],
 }
 

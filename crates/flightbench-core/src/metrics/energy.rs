@@ -58,7 +58,7 @@ impl MomentEffectiveness {
         }
     }
 
-    /// Commanded body moments `[Lc, Mc, Nc]` [N m] of an actuator command `u` \[rad\] (§9):
+    /// Commanded body moments `[Lc, Mc, Nc]` \[N m\] of an actuator command `u` \[rad\] (§9):
     /// `Lc = QS b (Cl_da u_a + Cl_dr u_r) + (T yT/2)(u_zl − u_zr)`,
     /// `Mc = QS cbar Cm_de u_e − T xT (u_zl + u_zr)`,
     /// `Nc = QS b (Cn_da u_a + Cn_dr u_r) − T xT (u_yl + u_yr)`; a table build-up's cross

@@ -46,35 +46,35 @@ pub struct MetricSample {
     pub t_s: f64,
     pub alpha_rad: f64,
     pub beta_rad: f64,
-    /// Stability-axis roll rate ps [rad/s].
+    /// Stability-axis roll rate ps \[rad/s\].
     pub ps_rad_s: f64,
-    /// Reference-model outputs alpha_r, beta_r \[rad\], ps_r [rad/s] (§5.5).
+    /// Reference-model outputs alpha_r, beta_r \[rad\], ps_r \[rad/s\] (§5.5).
     pub alpha_r_rad: f64,
     pub beta_r_rad: f64,
     pub ps_r_rad_s: f64,
-    /// Body rates p, q, r [rad/s].
+    /// Body rates p, q, r \[rad/s\].
     pub p_rad_s: f64,
     pub q_rad_s: f64,
     pub r_rad_s: f64,
-    /// Commanded moments `[Lc, Mc, Nc]` of u_c [N m] ([`MomentEffectiveness::moments`]).
+    /// Commanded moments `[Lc, Mc, Nc]` of u_c \[N m\] ([`MomentEffectiveness::moments`]).
     pub moment_uc_nm: [f64; 3],
-    /// The same moments of u_d [N m] (for EC_d).
+    /// The same moments of u_d \[N m\] (for EC_d).
     pub moment_ud_nm: [f64; 3],
     /// Actual actuator positions delta \[rad\] (da, de, dr, dyl, dyr, dzl, dzr).
     pub delta_rad: [f64; N_ACT],
-    /// Actuator rates `S_R(w_a (S_M(u_c) − delta))` at t_k [rad/s] (not a finite difference).
+    /// Actuator rates `S_R(w_a (S_M(u_c) − delta))` at t_k \[rad/s\] (not a finite difference).
     pub delta_dot_rad_s: [f64; N_ACT],
     /// Nominal control u_d (28) \[rad\].
     pub u_d_rad: [f64; N_ACT],
-    /// Manifold residuals `||W1 eta_tilde||` [rad/s], `||W2 eta_tilde||` [rad/s²],
-    /// `||D1 theta1_tilde||` [rad/s], `||D2 theta2_tilde||` [rad/s²].
+    /// Manifold residuals `||W1 eta_tilde||` \[rad/s\], `||W2 eta_tilde||` \[rad/s²\],
+    /// `||D1 theta1_tilde||` \[rad/s\], `||D2 theta2_tilde||` \[rad/s²\].
     pub r_w1_rad_s: f64,
     pub r_w2_rad_s2: f64,
     pub r_d1_rad_s: f64,
     pub r_d2_rad_s2: f64,
     /// Track angle `chi = atan2(e_dot, n_dot)` \[rad\].
     pub chi_rad: f64,
-    /// Airspeed [m/s].
+    /// Airspeed \[m/s\].
     pub vt_m_s: f64,
     /// Dynamic pressure \[Pa\].
     pub qbar_pa: f64,
@@ -154,7 +154,7 @@ pub enum MetricsError {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MetricReport {
-    /// RMSE (55) over alpha \[deg\], beta \[deg\], ps [deg/s].
+    /// RMSE (55) over alpha \[deg\], beta \[deg\], ps \[deg/s\].
     pub rmse_deg: f64,
     pub rmse_alpha_deg: f64,
     pub rmse_beta_deg: f64,
@@ -219,7 +219,7 @@ pub struct Metrics {
 
 impl Metrics {
     /// An accumulator for samples every `step_h_s` \[s\] (used for episode lengths), with the
-    /// actuators' magnitude limits M \[rad\] and rate limits R [rad/s].
+    /// actuators' magnitude limits M \[rad\] and rate limits R \[rad/s\].
     pub fn new(
         step_h_s: f64,
         mag_limit_rad: [f64; N_ACT],

@@ -43,7 +43,7 @@ pub struct SaturationTracker {
 }
 
 impl SaturationTracker {
-    /// A tracker for an actuator with magnitude limit M \[rad\] and rate limit R [rad/s].
+    /// A tracker for an actuator with magnitude limit M \[rad\] and rate limit R \[rad/s\].
     pub const fn new(mag_limit_rad: f64, rate_limit_rad_s: f64) -> Self {
         Self {
             mag_limit: mag_limit_rad,
@@ -57,7 +57,7 @@ impl SaturationTracker {
         }
     }
 
-    /// Add one sample: position delta \[rad\], rate delta_dot [rad/s], nominal command u_d \[rad\].
+    /// Add one sample: position delta \[rad\], rate delta_dot \[rad/s\], nominal command u_d \[rad\].
     #[inline]
     pub fn push(&mut self, delta: f64, delta_dot: f64, u_d: f64) {
         let at_mag = delta.abs() >= SATURATION_FRACTION * self.mag_limit;

@@ -1,4 +1,4 @@
-//! Tracking-error metrics of MODEL.md §9: RMSE (55) over alpha, beta \[deg\] and ps [deg/s], per
+//! Tracking-error metrics of MODEL.md §9: RMSE (55) over alpha, beta \[deg\] and ps \[deg/s\], per
 //! channel, and the maximum instantaneous combined error (choice A16).
 
 /// Streaming sums for the tracking metrics (O(1) memory).

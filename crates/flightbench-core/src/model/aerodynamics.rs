@@ -80,7 +80,7 @@ impl AeroModel {
         matches!(self, Self::Tables(_))
     }
 
-    /// Evaluate at `alpha`, `beta` (in `tr`), airspeed `vt`, body rates `p, q, r` [rad/s] and
+    /// Evaluate at `alpha`, `beta` (in `tr`), airspeed `vt`, body rates `p, q, r` \[rad/s\] and
     /// surface deflections `[da, de, dr]` \[rad\], for span `b` and chord `cbar` \[m\].
     #[inline]
     #[allow(clippy::too_many_arguments)]

@@ -188,11 +188,11 @@ pub struct Airframe {
     pub y_t: f64,
     pub thrust_min_n: f64,
     pub thrust_max_n: f64,
-    /// Actuator bandwidths w_a [rad/s].
+    /// Actuator bandwidths w_a \[rad/s\].
     pub act_bandwidth: [f64; N_ACT],
     /// Actuator magnitude limits M \[rad\].
     pub act_mag_limit: [f64; N_ACT],
-    /// Actuator rate limits R [rad/s].
+    /// Actuator rate limits R \[rad/s\].
     pub act_rate_limit: [f64; N_ACT],
     /// The aerodynamic model (MODEL.md §4 surrogate or §4.6 tables).
     pub aero: AeroModel,

@@ -5,7 +5,7 @@
 //! density), an extension beyond MODEL.md so that an excursion does not produce nonsense; below
 //! sea level the tropospheric formula is used as is.
 
-/// Standard gravity [m/s²] (MODEL.md §2.1, constant).
+/// Standard gravity \[m/s²\] (MODEL.md §2.1, constant).
 pub const G0: f64 = 9.80665;
 /// Sea-level temperature \[K\].
 pub const T0_K: f64 = 288.15;
@@ -31,7 +31,7 @@ pub struct Air {
     pub density_kg_m3: f64,
     /// Density gradient d(rho)/dh [kg/m⁴].
     pub density_gradient_kg_m4: f64,
-    /// Speed of sound [m/s].
+    /// Speed of sound \[m/s\].
     pub speed_of_sound_m_s: f64,
 }
 

@@ -252,7 +252,7 @@ pub struct PlantEval {
     /// [`Plant::evaluate_dynamics`]).
     pub gamma: f64,
     pub chi: f64,
-    /// NED velocity `[n_dot, e_dot, d_dot]` [m/s].
+    /// NED velocity `[n_dot, e_dot, d_dot]` \[m/s\].
     pub ned_velocity: [f64; 3],
     /// Normal load factor `−(F_A + F_T)_z / (m g)`.
     pub load_factor: f64,

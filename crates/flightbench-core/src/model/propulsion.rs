@@ -10,7 +10,7 @@
 use super::airframe::Airframe;
 use nalgebra::Vector3;
 
-/// Body-axis force \[N\] and moment [N m] of both nozzles.
+/// Body-axis force \[N\] and moment \[N m\] of both nozzles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ThrustWrench {
     pub force: Vector3<f64>,

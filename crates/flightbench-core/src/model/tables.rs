@@ -464,7 +464,7 @@ struct ParsedFiles {
     /// The δh layers of each stack, keyed by the bits of δh.
     layers: [BTreeMap<u64, (f64, TableFile, Table2)>; 5],
     cy: Option<(TableFile, Table2)>,
-    /// Each increment with the deflection it was measured at [deg].
+    /// Each increment with the deflection it was measured at \[deg\].
     increments: [Option<(f64, TableFile, Table2)>; 6],
     damping: [Option<(TableFile, Table1)>; 9],
     extras: [Option<(TableFile, Table1)>; 3],
@@ -848,7 +848,7 @@ impl TableSet {
 pub struct TableInput {
     pub alpha_rad: f64,
     pub beta_rad: f64,
-    /// Body rates [rad/s].
+    /// Body rates \[rad/s\].
     pub p: f64,
     pub q: f64,
     pub r: f64,

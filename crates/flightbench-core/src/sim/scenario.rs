@@ -75,7 +75,7 @@ pub struct InitialSpec {
 pub struct CommandSpec {
     pub alpha_deg: Profile,
     pub beta_deg: Profile,
-    /// Stability-axis roll rate command [deg/s].
+    /// Stability-axis roll rate command \[deg/s\].
     pub ps_dps: Profile,
 }
 
