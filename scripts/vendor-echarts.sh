@@ -11,7 +11,7 @@ trap 'rm -rf "$work"' EXIT
 (cd "$work" && npm pack --silent "echarts@$version" >/dev/null && tar xzf "echarts-$version.tgz")
 got=$(sha256sum "$work/package/dist/echarts.min.js" | cut -d' ' -f1)
 if [[ "${1:-}" == "--update" ]]; then
-    cp "$work/package/dist/echarts.min.js" "crates/flightbench-campaign/src/plot/echarts-$version.min.js"
+    cp "$work/package/dist/echarts.min.js" "crates/flightbench-campaign/src/report/plot/echarts-$version.min.js"
     cp "$work/package/LICENSE" src/plot/ECHARTS-LICENSE
     cp "$work/package/NOTICE" src/plot/ECHARTS-NOTICE
     echo "copied echarts $version (sha256 $got)"
@@ -21,5 +21,5 @@ if [[ "$got" != "$expected" ]]; then
     echo "error: npm's echarts@$version has sha256 $got, expected $expected" >&2
     exit 1
 fi
-cmp "$work/package/dist/echarts.min.js" "crates/flightbench-campaign/src/plot/echarts-$version.min.js"
-echo "crates/flightbench-campaign/src/plot/echarts-$version.min.js is echarts@$version as published (sha256 $expected)"
+cmp "$work/package/dist/echarts.min.js" "crates/flightbench-campaign/src/report/plot/echarts-$version.min.js"
+echo "crates/flightbench-campaign/src/report/plot/echarts-$version.min.js is echarts@$version as published (sha256 $expected)"

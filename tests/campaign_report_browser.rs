@@ -13,8 +13,9 @@
 //! Needs Debian's `chromium` (installed by `.ci/run`); `FLIGHTBENCH_CHROMIUM` names another
 //! binary. Without a browser the test fails with the command that installs one.
 
-#[path = "common/campaign.rs"]
-mod common;
+#[path = "common/mod.rs"]
+mod shared;
+use shared::campaign as common;
 
 use common::*;
 use std::path::{Path, PathBuf};

@@ -4,8 +4,9 @@
 //! process that spawned it up to the `exec`, so the spawning process must stay small — no
 //! other test loading files beside it.
 
-#[path = "common/faults.rs"]
-mod faults;
+#[path = "common/mod.rs"]
+mod shared;
+use shared::faults;
 
 use faults::{bin, flightbench};
 use std::path::{Path, PathBuf};

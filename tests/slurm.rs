@@ -10,10 +10,10 @@
 //! Without the Slurm commands or a controller that answers, the test fails (it never skips) and
 //! names the command that brings the cluster up.
 
-#[path = "common/campaign.rs"]
-mod campaign_common;
-#[path = "common/faults.rs"]
-mod faults;
+#[path = "common/mod.rs"]
+mod shared;
+use shared::campaign as campaign_common;
+use shared::faults;
 
 use campaign_common::{fresh_dir, short_spec_toml, write_spec};
 use faults::snapshot;

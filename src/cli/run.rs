@@ -28,8 +28,9 @@ pub struct RunArgs {
     #[arg(long)]
     pub json: bool,
     /// Log every channel of the run to this MCAP file (parent directories are created). It is
-    /// written as `PATH.PID.partial` and takes its name when complete; a failed file is
-    /// removed, and only a killed process leaves the partial file (see `flightbench recover`).
+    /// written as `.NAME.tmp-PID` beside it and takes its name when complete; a failed file is
+    /// removed, and only a killed process leaves the temporary (see `flightbench recover`). A
+    /// character device or FIFO is written in place.
     #[arg(long, value_name = "PATH")]
     pub mcap: Option<PathBuf>,
     /// Replace an existing MCAP file.
@@ -124,11 +125,21 @@ fn mcap_sink(
         .filter(|p| p.is_file())
         .into_iter()
         .collect();
-    flightbench_io::clobber::check(path, &inputs, force)?;
     let provenance = Provenance::of_scenario(sc);
     let options = McapOptions::default().with_log_every_steps(every);
-    // The default options compress and write the chunks on a second thread.
-    Ok(McapSink::create(path, force, sc, &provenance, options)?)
+    // The default options compress and write the chunks on a second thread. The output rule
+    // checks the target before anything is written (a special file is written in place).
+    let target = flightbench_io::Target::User {
+        force,
+        inputs: &inputs,
+    };
+    Ok(McapSink::create_output(
+        path,
+        target,
+        sc,
+        &provenance,
+        options,
+    )?)
 }
 
 /// SIGINT and SIGTERM end the run early as an interrupted run (a second one forces the exit);

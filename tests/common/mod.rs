@@ -1,6 +1,9 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod campaign;
+pub mod faults;
+
 use flightbench::model::{Airframe, Plant, Uncertainty};
 
 /// Scenario (a) uncertainties (MODEL.md §8.1).

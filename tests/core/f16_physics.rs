@@ -3,7 +3,7 @@
 //! model (§2.6, §5.1), trim (§6) and its envelope, open-loop dynamics against the linearisation,
 //! and exact symmetry in symmetric flight, open and closed loop.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::control::regressors::{self, moment_to_rate, Measured};
 use flightbench::model::aero::Trig;

@@ -1,7 +1,7 @@
 //! Scenario (a), angle-of-attack tracking (MODEL.md §8.1): NCEA against the three CEA cases, and
 //! the estimator contracts of §5.7 (I&I convergence to the manifold, rank-deficient D1, Remark 4).
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::metrics::{RATE_RESIDUAL_THRESHOLD_RAD_S2, SIGMA_RESIDUAL_THRESHOLD_RAD_S};
 use nalgebra::Vector3;

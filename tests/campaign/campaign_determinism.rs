@@ -2,8 +2,7 @@
 //! three merged shards, and extended from 20 runs gives identical `runs.csv` and
 //! `summary.json`; `rerun --index` reproduces a run bit for bit.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::directory::read_journal;

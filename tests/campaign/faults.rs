@@ -6,10 +6,8 @@
 //! Every interrupted or failed campaign is resumed and must equal the uninterrupted one byte
 //! for byte (`summary.json`, `runs.csv`).
 
-#[path = "common/campaign.rs"]
-mod campaign_common;
-#[path = "common/faults.rs"]
-mod faults;
+use crate::common::campaign as campaign_common;
+use crate::common::faults;
 
 use campaign_common::{fresh_dir, short_spec_toml, write_spec};
 use faults::{assert_no_panic, bin, flightbench, snapshot, SmallFs};

@@ -4,8 +4,7 @@
 //! the thread count; a search killed with SIGKILL and run again ends with the same
 //! `search.json`; bad input is a clear error with exit 2.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::search::optimise::{

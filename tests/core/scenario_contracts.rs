@@ -1,7 +1,7 @@
 //! Scenario contracts: every built-in runs, starts from an exact equilibrium with zero estimates,
 //! matches the t = 0 check values of MODEL.md §5.7/§8.2, and bad input is a clear error.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::sim::scenario::{Scenario, ScenarioError};
 use flightbench::sim::System;

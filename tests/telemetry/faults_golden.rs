@@ -15,8 +15,7 @@
 //! The full-disk tests mount a small tmpfs (they need root, as CI runs them; they fail, not
 //! skip, where they cannot mount).
 
-#[path = "common/faults.rs"]
-mod faults;
+use crate::common::faults;
 
 use faults::{assert_no_panic, bin, flightbench, SmallFs};
 use flightbench::golden::{self, file::GoldenMetrics, CheckOptions, GoldenError};

@@ -3,8 +3,7 @@
 //! against the MCAP file of the same run, message for message and byte for byte; the server is
 //! on loopback unless told otherwise; Ctrl-C stops it cleanly at every stage.
 
-#[path = "common/faults.rs"]
-mod faults;
+use crate::common::faults;
 
 use base64::Engine;
 use faults::{assert_no_panic, bin, flightbench};

@@ -15,7 +15,7 @@ use flightbench::telemetry::topics;
 use std::path::{Path, PathBuf};
 use std::process::Output;
 
-mod common;
+use crate::common;
 
 use common::bin::{flightbench, flightbench_in, stderr, stdout};
 

@@ -2,8 +2,7 @@
 //! naming file, field and value; a campaign killed mid-way and resumed equals the
 //! uninterrupted one; merge refuses mismatched campaigns, overlaps and gaps.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::merge_shards as merge;

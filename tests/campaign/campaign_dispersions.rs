@@ -2,8 +2,7 @@
 //! parameters read back from the constructed closed loop, the controller keeps its nominal
 //! model, and a diverging dispersion is a recorded failure, not a crash.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::record::dispersed;

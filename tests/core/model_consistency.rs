@@ -1,7 +1,7 @@
 //! The controller's model (MODEL.md §2.6, §3.2–3.3, §5.1) against the plant: finite-difference
 //! Jacobians and the exact decomposition of the plant's sigma and rate rows.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::control::regressors::{self, moment_to_rate, Measured};
 use flightbench::model::plant::euler_to_quat;

@@ -1,7 +1,7 @@
 //! Second-order filter (MODEL.md §5.5) and the limited command filter (29), integrated with the
 //! bench's RK4.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::control::filters::{
     at_rest, LimitedCommandFilter, SecondOrderFilter, COMMAND_FILTER_WN_RAD_S, COMMAND_FILTER_ZETA,

@@ -3,8 +3,7 @@
 //! byte; `inspect` never claims a CRC it did not check; `inspect` and `export` stream (memory
 //! does not grow with the file); outputs never destroy inputs.
 
-#[path = "common/faults.rs"]
-mod faults;
+use crate::common::faults;
 
 use faults::{assert_no_panic, bin, flightbench, SmallFs};
 use flightbench::sim::runner::{run, RunOptions};

@@ -1,7 +1,7 @@
 //! Scenario (b), the Herbst manoeuvre (MODEL.md §8.2, §8.3): the paper's conclusions checked on
 //! the surrogate airframe (not the paper's aircraft).
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::model::Airframe;
 use flightbench::sim::closed_loop::Frame;

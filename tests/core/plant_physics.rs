@@ -1,7 +1,7 @@
 //! Physics of the plant: standard atmosphere, inertia parameters, conservation laws and
 //! symmetry (MODEL.md §2).
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::model::atmosphere::{air, G0};
 use flightbench::model::plant::{euler_to_quat, Switches};

@@ -1,6 +1,6 @@
 //! Black-box tests of the `flightbench` binary: outputs, JSON contract, exit codes.
 
-mod common;
+use crate::common;
 
 use common::bin::{flightbench, stderr, stdout};
 

@@ -1,7 +1,7 @@
 //! Command profiles (MODEL.md §8): KNOTS, RAMP, bump and step, their derivatives and bounds,
 //! TOML round trips and validation errors.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::config::{parse_toml, ConfigError, Validator};
 use flightbench::sim::profile::{Profile, StepDuringTransition, Transition};

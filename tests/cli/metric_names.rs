@@ -3,8 +3,7 @@
 //! the golden files all take their names from `flightbench_core::metrics::catalog`; the
 //! former spelling `rmse_ps_dps` still reads everywhere as the same metric.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::metric::{Metric, SAT_FIELDS, SCALAR_METRICS};

@@ -2,8 +2,7 @@
 //! attached (their metrics checked bit for bit against the journal), the files carry the
 //! campaign seed and dispersed values, and `campaign rerun --mcap` writes the same telemetry.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::directory::read_journal;

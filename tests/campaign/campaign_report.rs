@@ -4,8 +4,7 @@
 //! retained and their rerun command works from any directory, and `campaign report` /
 //! `campaign history` give the verdict and mark the regression night.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::compare::compare;

@@ -1,6 +1,6 @@
 //! Trim (MODEL.md §6) against the check values of §6 and §8.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::model::{trim, Airframe, Plant, TrimError, TrimRequest};
 use flightbench::sim::{simulate, steps_for, OpenLoop};

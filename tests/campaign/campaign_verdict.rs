@@ -2,8 +2,7 @@
 //! with a deliberately degraded gain fails naming the metric, and the demonstrated pass rate
 //! is the binomial (order-statistics) bound.
 
-#[path = "common/campaign.rs"]
-mod common;
+use crate::common::campaign as common;
 
 use common::*;
 use flightbench::campaign::compare::compare;

@@ -1,6 +1,6 @@
 //! Actuators (MODEL.md §1, Table 1) and the unsteady aerodynamic model (§4.5) as dynamic systems.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::model::actuators;
 use flightbench::model::unsteady::{self, UnsteadyVariation};

@@ -1,7 +1,7 @@
 //! The RK4 integrator and the integrator loop (MODEL.md §7): order of convergence, closed-form
 //! decay, workload, divergence detection with typed reasons.
 
-mod common;
+use crate::common;
 use common::*;
 use flightbench::model::plant::{Switches, STATE_NAMES};
 use flightbench::model::{trim, Airframe, Plant, PlantInput, PlantState, TrimRequest};
