@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Re-fetch the vendored ECharts from the npm registry and check it is byte for byte the file in
-# src/plot/ (or, with --update, replace it: then update ECHARTS_VERSION/ECHARTS_SHA256 in
-# src/plot/mod.rs and src/plot/README.md).
+# crates/flightbench-campaign/src/report/plot/ (or, with --update, replace it: then update ECHARTS_VERSION/ECHARTS_SHA256 in
+# its mod.rs and README.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 version=6.1.0
