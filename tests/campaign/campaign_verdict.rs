@@ -79,8 +79,9 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
     // Bad directories are usage errors.
     let o = flightbench(&["campaign", "compare", "/nonexistent", "--baseline", b]);
     assert_eq!(o.status.code(), Some(2));
-    // An output that cannot be written is a usage error too, never exit 1 (a regression):
-    // its parent is a regular file, so no directory can be made for it (whoever runs this).
+    // An output that cannot be written is an I/O failure: exit 1 under the one exit-code
+    // contract (README, Exit codes), with the file named. Its parent is a regular file, so no
+    // directory can be made for it (whoever runs this).
     let not_a_dir = cur.with_file_name("not-a-directory");
     std::fs::write(&not_a_dir, "a file").unwrap();
     let unwritable = not_a_dir.join("verdict.md");
@@ -94,7 +95,7 @@ fn self_comparison_passes_and_a_degraded_gain_is_a_named_regression() {
         unwritable.to_str().unwrap(),
     ]);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(
         err.contains(&format!("{}: cannot write", not_a_dir.display())),
         "{err}"
