@@ -513,10 +513,11 @@ fn a_special_file_is_written_in_place_or_refused_clearly() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     still_null();
-    // recover seeks in its output and reads it back: refused, naming the file.
+    // recover seeks in its output and reads it back: refused (bad input, exit 2), naming the
+    // file.
     let o = flightbench(&["recover", s(herbst_file()), "/dev/null"]);
     let err = text(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains("/dev/null: a character device") && err.contains("name a regular file"),
         "{err}"
