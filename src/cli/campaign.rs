@@ -534,11 +534,11 @@ fn compare_cmd(a: &CompareArgs) -> anyhow::Result<i32> {
             .into());
         }
     }
-    // Exit 1 means a regression: every other failure (also an I/O error) is exit 2.
+    // Exit 1 means a regression; a bad or unreadable input directory is exit 2.
     let v = compare::compare(&a.current, &a.baseline).map_err(as_usage)?;
     let md = v.to_markdown();
     let json = v.to_json();
-    // Exit 1 means a regression: an output that cannot be written is a usage error (2).
+    // A refused output is exit 2; one that cannot be written is an I/O failure (1).
     let inputs = [a.current.as_path(), a.baseline.as_path()];
     let write = |p: &Path, text: &str| {
         let target = Target::User {

@@ -359,14 +359,12 @@ pub struct BlessSummary {
 }
 
 /// A temporary name beside `path` (hidden, unique within the process): the diff report's
-/// directory is written under it and renamed into place.
+/// directory is written under it and renamed into place. The output rule's name with a
+/// per-process counter in the tag, since one process may swap the same directory twice.
 pub(crate) fn temporary_beside(path: &Path, what: &str) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.{what}-{}-{n}", std::process::id()))
+    output::temporary_beside(path, &format!("{what}{n}"))
 }
 
 /// Write `bytes` to `path` under the output rule (the writer's own file, synced); an I/O error
