@@ -524,3 +524,33 @@ fn a_special_file_is_written_in_place_or_refused_clearly() {
     );
     still_null();
 }
+
+#[test]
+fn a_campaigns_traces_and_verdict_are_never_an_export_target_even_with_force() {
+    // The case that once replaced a campaign's traces: a campaign directory (it has a
+    // manifest) and `export --csv DIR/traces.bin --force`.
+    let campaign = dir().join("a-campaign");
+    std::fs::create_dir_all(&campaign).unwrap();
+    std::fs::write(campaign.join("manifest.json"), "{}").unwrap();
+    for name in ["traces.bin", "verdict.json"] {
+        let target = campaign.join(name);
+        std::fs::write(&target, b"the campaign's own").unwrap();
+        let o = flightbench(&[
+            "export",
+            s(herbst_file()),
+            "--paths",
+            "/plant/state.alpha_deg",
+            "--csv",
+            s(&target),
+            "--force",
+        ]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(name), "{name}: {err}");
+        assert_eq!(
+            std::fs::read(&target).unwrap(),
+            b"the campaign's own",
+            "{name}"
+        );
+    }
+}
